@@ -1,0 +1,1 @@
+"""Passive and active haptic guidance force fields with saturation, watchdog and passivity observer."""

@@ -1,0 +1,160 @@
+"""Small ROS helpers shared by every node of the project (the only shared ROS-side code).
+
+Parameter declaration with descriptors and ranges, stamp ageing for the stale-command
+rule, the QoS profiles of the topic contract and a uniform ``main`` for node executables.
+"""
+
+from collections.abc import Callable, Sequence
+import math
+import signal
+import sys
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
+
+#: Commands and states older than this are stale (design brief, safety conventions).
+STALE_AFTER_S = 0.1
+
+#: 100 Hz streams: reliable, shallow queue, so a slow reader sees fresh data.
+STREAM_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
+
+#: Latched topics (paths, models, experiment state) that late joiners must still receive.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def declare_float(
+    node: Node, name: str, default: float, low: float, high: float, description: str
+) -> float:
+    """Declare a double parameter limited to [low, high] and return its value."""
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_DOUBLE,
+        description=description,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
+    )
+    return float(node.declare_parameter(name, float(default), descriptor).value)
+
+
+def declare_int(
+    node: Node, name: str, default: int, low: int, high: int, description: str
+) -> int:
+    """Declare an integer parameter limited to [low, high] and return its value."""
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_INTEGER,
+        description=description,
+        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
+    )
+    return int(node.declare_parameter(name, int(default), descriptor).value)
+
+
+def declare_choice(
+    node: Node, name: str, default: str, choices: Sequence[str], description: str
+) -> str:
+    """Declare a string parameter restricted to ``choices`` and return its value."""
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_STRING,
+        description=f'{description} One of: {", ".join(choices)}.',
+        additional_constraints=f'one of {list(choices)}',
+    )
+    value = str(node.declare_parameter(name, default, descriptor).value)
+    if value not in choices:
+        raise ValueError(f'parameter {name!r} must be one of {list(choices)}, got {value!r}')
+    return value
+
+
+def declare_str(node: Node, name: str, default: str, description: str) -> str:
+    """Declare a free string parameter and return its value."""
+    descriptor = ParameterDescriptor(type=ParameterType.PARAMETER_STRING, description=description)
+    return str(node.declare_parameter(name, default, descriptor).value)
+
+
+def declare_bool(node: Node, name: str, default: bool, description: str) -> bool:
+    """Declare a boolean parameter and return its value."""
+    descriptor = ParameterDescriptor(type=ParameterType.PARAMETER_BOOL, description=description)
+    return bool(node.declare_parameter(name, default, descriptor).value)
+
+
+def declare_str_list(
+    node: Node, name: str, default: Sequence[str], description: str
+) -> list[str]:
+    """Declare a string-array parameter and return its value."""
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_STRING_ARRAY, description=description
+    )
+    return list(node.declare_parameter(name, list(default), descriptor).value)
+
+
+def stamp_age_s(node: Node, stamp) -> float:
+    """Seconds between a message header stamp and the node clock's now (inf if unset)."""
+    if stamp.sec == 0 and stamp.nanosec == 0:
+        return math.inf
+    age: Duration = node.get_clock().now() - Time.from_msg(stamp)
+    return age.nanoseconds * 1e-9
+
+
+def is_stale(node: Node, stamp, limit_s: float = STALE_AFTER_S) -> bool:
+    """Whether a stamped message is older than ``limit_s`` (or in the future by more)."""
+    age = stamp_age_s(node, stamp)
+    return not (-limit_s <= age <= limit_s)
+
+
+def all_finite(values: Sequence[float]) -> bool:
+    """Whether every value is a finite float (rejects NaN and inf in incoming messages)."""
+    return all(math.isfinite(v) for v in values)
+
+
+def _raise_keyboard_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def run_node(
+    node_factory: Callable[[], Node],
+    args: Sequence[str] | None = None,
+    on_shutdown: Callable[[Node], None] | None = None,
+) -> int:
+    """Create a node, spin it on a single-threaded executor and shut down cleanly.
+
+    SIGINT and SIGTERM stop the spin while the context is still valid, so ``on_shutdown``
+    can still publish (guidance sends an explicit zero force) before the node is destroyed.
+    A node whose construction fails (for example an out-of-range parameter) logs the reason
+    and the process exits with status 2.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    node = None
+    status = 0
+    try:
+        node = node_factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as error:
+        print(f'[fatal] {type(error).__name__}: {error}', file=sys.stderr, flush=True)
+        status = 2
+    finally:
+        if node is not None:
+            if on_shutdown is not None:
+                on_shutdown(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,125 @@
+"""Time-stamped 3-D trajectories: the one data type every package exchanges."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+import tempfile
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Positions (and optionally velocities and pen state) sampled at increasing times.
+
+    ``t`` has shape (N,) in seconds, ``pos`` and ``vel`` (N, 3) in metres and m/s, ``pen``
+    (N,) booleans (True while the pen touches the paper). Arrays are validated and copied
+    to float64 / bool on construction.
+    """
+
+    t: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray | None = None
+    pen: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float).reshape(-1)
+        pos = np.asarray(self.pos, dtype=float)
+        if pos.ndim != 2 or pos.shape[1] != 3 or pos.shape[0] != t.shape[0]:
+            raise ValueError(f'pos must have shape ({t.shape[0]}, 3), got {pos.shape}')
+        if t.size > 1 and np.any(np.diff(t) <= 0.0):
+            raise ValueError('trajectory times must be strictly increasing')
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(pos))):
+            raise ValueError('trajectory contains NaN or inf')
+        object.__setattr__(self, 't', t)
+        object.__setattr__(self, 'pos', pos)
+        if self.vel is not None:
+            vel = np.asarray(self.vel, dtype=float)
+            if vel.shape != pos.shape:
+                raise ValueError(f'vel must have shape {pos.shape}, got {vel.shape}')
+            if not np.all(np.isfinite(vel)):
+                raise ValueError('trajectory velocity contains NaN or inf')
+            object.__setattr__(self, 'vel', vel)
+        if self.pen is not None:
+            pen = np.asarray(self.pen, dtype=bool).reshape(-1)
+            if pen.shape != t.shape:
+                raise ValueError(f'pen must have shape {t.shape}, got {pen.shape}')
+            object.__setattr__(self, 'pen', pen)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first to the last sample."""
+        return float(self.t[-1] - self.t[0]) if len(self) else 0.0
+
+    def finite_difference_velocity(self) -> np.ndarray:
+        """Velocity from positions by central differences (one-sided at the ends)."""
+        if len(self) < 2:
+            return np.zeros_like(self.pos)
+        return np.gradient(self.pos, self.t, axis=0)
+
+    def with_finite_velocity(self) -> Trajectory:
+        """Return this trajectory with ``vel`` filled from positions when it is missing."""
+        if self.vel is not None:
+            return self
+        return Trajectory(self.t, self.pos, self.finite_difference_velocity(), self.pen)
+
+    def shifted_to_zero(self) -> Trajectory:
+        """Return the same samples with time measured from the first sample."""
+        return Trajectory(self.t - self.t[0], self.pos, self.vel, self.pen)
+
+    def resample(self, rate_hz: float) -> Trajectory:
+        """Linear interpolation onto a uniform grid from the first sample at ``rate_hz``.
+
+        The pen state takes the value of the nearest earlier sample.
+        """
+        if rate_hz <= 0.0:
+            raise ValueError('rate_hz must be positive')
+        if len(self) < 2:
+            raise ValueError('need at least two samples to resample')
+        count = int(np.floor(self.duration * rate_hz + 1e-9)) + 1
+        grid = self.t[0] + np.arange(count) / rate_hz
+
+        def interpolate(values: np.ndarray) -> np.ndarray:
+            return np.column_stack([np.interp(grid, self.t, values[:, k]) for k in range(3)])
+
+        vel = interpolate(self.vel) if self.vel is not None else None
+        pen = None
+        if self.pen is not None:
+            index = np.clip(np.searchsorted(self.t, grid, side='right') - 1, 0, len(self) - 1)
+            pen = self.pen[index]
+        return Trajectory(grid, interpolate(self.pos), vel, pen)
+
+    def save_npz(self, path: str | os.PathLike) -> Path:
+        """Write ``t``, ``xyz`` (and ``vel``, ``pen`` when present) atomically to an .npz."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {'t': self.t, 'xyz': self.pos}
+        if self.vel is not None:
+            arrays['vel'] = self.vel
+        if self.pen is not None:
+            arrays['pen'] = self.pen
+        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.npz')
+        try:
+            with os.fdopen(handle, 'wb') as stream:
+                np.savez(stream, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load_npz(cls, path: str | os.PathLike) -> Trajectory:
+        """Read a trajectory written by :meth:`save_npz` (no pickled objects allowed)."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            return cls(
+                data['t'],
+                data['xyz'],
+                data['vel'] if 'vel' in data else None,
+                data['pen'] if 'pen' in data else None,
+            )

@@ -1,0 +1,45 @@
+"""Trajectory validation, resampling and atomic .npz storage."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from haptic_teleop.trajectory import Trajectory
+
+
+def line(n: int = 11) -> Trajectory:
+    t = np.linspace(0.0, 1.0, n)
+    return Trajectory(t, np.column_stack([t, 2 * t, np.zeros(n)]), pen=t < 0.5)
+
+
+def test_resample_is_linear_and_keeps_pen_state() -> None:
+    traj = line().resample(100.0)
+    assert len(traj) == 101
+    np.testing.assert_allclose(traj.pos[:, 1], 2 * traj.t, atol=1e-12)
+    assert traj.pen[:50].all() and not traj.pen[60:].any()
+
+
+def test_finite_difference_velocity_of_a_line() -> None:
+    np.testing.assert_allclose(line().with_finite_velocity().vel, [[1.0, 2.0, 0.0]] * 11)
+
+
+def test_npz_round_trip(tmp_path: Path) -> None:
+    original = line().with_finite_velocity()
+    loaded = Trajectory.load_npz(original.save_npz(tmp_path / 'sub' / 'a.npz'))
+    np.testing.assert_array_equal(loaded.pos, original.pos)
+    np.testing.assert_array_equal(loaded.pen, original.pen)
+    assert [p.name for p in (tmp_path / 'sub').iterdir()] == ['a.npz']
+
+
+@pytest.mark.parametrize(
+    ('t', 'pos', 'message'),
+    [
+        ([0.0, 1.0], [[0, 0, 0]], 'shape'),
+        ([0.0, 0.0], [[0, 0, 0], [1, 1, 1]], 'strictly increasing'),
+        ([0.0, 1.0], [[0, 0, 0], [np.nan, 1, 1]], 'NaN'),
+    ],
+)
+def test_invalid_trajectories_are_rejected(t, pos, message) -> None:
+    with pytest.raises(ValueError, match=message):
+        Trajectory(t, pos)

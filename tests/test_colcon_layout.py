@@ -1,0 +1,97 @@
+"""Build src/ with colcon and check the layout `ros2 run` resolves, then start each executable.
+
+Node executables (names ending in ``_node``) must start and exit cleanly on SIGINT; command
+line tools must answer ``--help``.
+"""
+
+from importlib import metadata
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = sorted(p.name for p in (ROOT / 'src').iterdir() if (p / 'package.xml').exists())
+
+
+def console_scripts(package: str) -> list[str]:
+    """Console scripts a package declares (from its installed metadata)."""
+    eps = metadata.distribution(package).entry_points
+    return sorted(ep.name for ep in eps if ep.group == 'console_scripts')
+
+
+@pytest.fixture(scope='module')
+def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    base = tmp_path_factory.mktemp('colcon')
+    env = dict(os.environ, PATH=f'{Path(sys.prefix) / "bin"}:{os.environ["PATH"]}')
+    result = subprocess.run(
+        [str(Path(sys.prefix) / 'bin' / 'colcon'), '--log-base', str(base / 'log'), 'build',
+         '--base-paths', str(ROOT / 'src'), '--build-base', str(base / 'build'),
+         '--install-base', str(base / 'install')],
+        cwd=base, env=env, capture_output=True, text=True, timeout=600,
+    )
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-4000:]
+    return base / 'install'
+
+
+def installed_env(install: Path) -> dict[str, str]:
+    """Environment equivalent to sourcing the colcon install's setup script."""
+    site = [str(install / pkg / 'lib' / 'python3.11' / 'site-packages') for pkg in PACKAGES]
+    prefixes = [str(install / pkg) for pkg in PACKAGES] + [sys.prefix]
+    return dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join(site),
+        AMENT_PREFIX_PATH=os.pathsep.join(prefixes),
+    )
+
+
+def test_every_package_manifest_is_ament_python_format_3() -> None:
+    assert len(PACKAGES) == 5
+    for package in PACKAGES:
+        root = ET.parse(ROOT / 'src' / package / 'package.xml').getroot()
+        assert root.get('format') == '3'
+        assert root.findtext('name') == package
+        assert root.find('export/build_type').text == 'ament_python'
+        assert '@' in root.find('maintainer').get('email')
+
+
+@pytest.mark.slow
+def test_colcon_layout_matches_ros2_run(colcon_install: Path) -> None:
+    for package in PACKAGES:
+        prefix = colcon_install / package
+        marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / package
+        assert marker.exists(), marker
+        assert (prefix / 'share' / package / 'package.xml').exists()
+        for exe in console_scripts(package):
+            path = prefix / 'lib' / package / exe
+            assert path.exists() and os.access(path, os.X_OK), path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('package', PACKAGES)
+def test_installed_executables_start_and_stop(colcon_install: Path, package: str) -> None:
+    env = installed_env(colcon_install)
+    for exe in console_scripts(package):
+        path = colcon_install / package / 'lib' / package / exe
+        if not exe.endswith('_node'):
+            result = subprocess.run([str(path), '--help'], env=env, capture_output=True,
+                                    text=True, timeout=120)
+            assert result.returncode == 0, result.stdout + result.stderr
+            continue
+        proc = subprocess.Popen([str(path)], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        time.sleep(4.0)
+        assert proc.poll() is None, f'{exe} died at start:\n{proc.stdout.read()}'
+        proc.send_signal(signal.SIGINT)
+        try:
+            output, _ = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            output, _ = proc.communicate()
+            pytest.fail(f'{exe} did not stop on SIGINT:\n{output}')
+        assert proc.returncode == 0, f'{exe} exited {proc.returncode}:\n{output}'
