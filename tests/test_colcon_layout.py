@@ -73,25 +73,34 @@ def test_colcon_layout_matches_ros2_run(colcon_install: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('package', PACKAGES)
-def test_installed_executables_start_and_stop(colcon_install: Path, package: str) -> None:
+def test_installed_executables_start_and_stop(colcon_install: Path) -> None:
     env = installed_env(colcon_install)
-    for exe in console_scripts(package):
-        path = colcon_install / package / 'lib' / package / exe
-        if not exe.endswith('_node'):
+    nodes: dict[str, subprocess.Popen] = {}
+    for package in PACKAGES:
+        for exe in console_scripts(package):
+            path = colcon_install / package / 'lib' / package / exe
+            if exe.endswith('_node'):
+                nodes[exe] = subprocess.Popen([str(path)], env=env, stdout=subprocess.PIPE,
+                                              stderr=subprocess.STDOUT, text=True)
+                continue
             result = subprocess.run([str(path), '--help'], env=env, capture_output=True,
                                     text=True, timeout=120)
-            assert result.returncode == 0, result.stdout + result.stderr
-            continue
-        proc = subprocess.Popen([str(path)], env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True)
-        time.sleep(4.0)
-        assert proc.poll() is None, f'{exe} died at start:\n{proc.stdout.read()}'
-        proc.send_signal(signal.SIGINT)
+            assert result.returncode == 0, f'{exe} --help: {result.stdout}{result.stderr}'
+    time.sleep(8.0)
+    failures = []
+    for exe, proc in nodes.items():
+        if proc.poll() is not None:
+            failures.append(f'{exe} died at start ({proc.returncode}):\n{proc.stdout.read()}')
+        else:
+            proc.send_signal(signal.SIGINT)
+    for exe, proc in nodes.items():
         try:
-            output, _ = proc.communicate(timeout=15)
+            output, _ = proc.communicate(timeout=20)
         except subprocess.TimeoutExpired:
             proc.kill()
             output, _ = proc.communicate()
-            pytest.fail(f'{exe} did not stop on SIGINT:\n{output}')
-        assert proc.returncode == 0, f'{exe} exited {proc.returncode}:\n{output}'
+            failures.append(f'{exe} did not stop on SIGINT:\n{output}')
+            continue
+        if proc.returncode != 0 and not any(exe in f for f in failures):
+            failures.append(f'{exe} exited {proc.returncode} on SIGINT:\n{output}')
+    assert not failures, '\n'.join(failures)
