@@ -1,1 +1,1 @@
-"""PyBullet 5-DoF writing arm driven by Cartesian velocity commands, with pen, paper and ink trace."""
+"""PyBullet 5-DoF writing arm: Cartesian velocity commands, pen, paper and ink trace."""
