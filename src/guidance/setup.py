@@ -19,10 +19,12 @@ setup(
     zip_safe=False,
     maintainer='Skill Transfer Maintainers',
     maintainer_email='skill-transfer@example.org',
-    description='Passive and active haptic guidance force fields with saturation, watchdog and passivity observer.',
+    description='Haptic guidance force fields with saturation, watchdog and passivity control.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'guidance_node = guidance.guidance_node:main',
+            'guidance_figure = guidance.visualize:main',
         ],
     },
 )

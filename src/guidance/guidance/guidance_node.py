@@ -1,0 +1,282 @@
+"""Guidance node: renders the learned skill (or passive centring) as a force on the Omni.
+
+Inputs: /skill/target (PoseStamped, arm_base) with /arm/cmd_vel (TwistStamped, arm_base),
+mapped into the device frame with the inverse workspace map; /omni/pose and /omni/twist.
+A servo thread runs :class:`guidance.renderer.ForceRenderer` at ``servo_rate`` (1 kHz) and
+publishes every ``servo_rate / publish_rate``-th tick on /omni/force (WrenchStamped, omni).
+Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second); the
+learned path and the current force to /guidance/markers (MarkerArray, 10 Hz). A zero force
+is published on shutdown.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import json
+import math
+import sys
+import time
+
+from geometry_msgs.msg import Point, PoseStamped, TwistStamped, WrenchStamped
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
+from rclpy.node import Node
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from guidance.renderer import MODES, ForceRenderer, RendererConfig
+from guidance.servo import ServoLoop
+from haptic_teleop import ros_util
+from haptic_teleop.paths import resolve_inside
+from haptic_teleop.workspace import WorkspaceMap, default_config_path
+
+#: Marker arrow length per newton of force (m/N).
+ARROW_SCALE = 0.02
+#: Learned-path points kept for the marker (15 s at 100 Hz).
+PATH_POINTS = 1500
+
+_FLOAT_PARAMS = {
+    # name: (default, low, high, description)
+    'stiffness': (300.0, 0.0, 800.0, 'Guidance spring stiffness K (N/m).'),
+    'damping': (2.0, 0.0, 10.0, 'Guidance damping B on c_dot - x_dot (N s/m).'),
+    'deadband': (0.0, 0.0, 0.01, 'Guidance deadband radius (m); 0 = none.'),
+    'centring_stiffness': (40.0, 0.0, 200.0, 'Passive centring stiffness (N/m).'),
+    'centring_damping': (0.5, 0.0, 5.0, 'Passive centring damping (N s/m).'),
+    'centring_lag': (0.15, 0.01, 2.0, 'Lag of the centring centre behind the hand (s).'),
+    'force_limit': (3.3, 0.0, 3.3, 'Peak force saturation (N); Omni peak 3.3 N.'),
+    'continuous_limit': (0.0, 0.0, 0.88, 'RMS force limit (N) via a thermal model; 0 = off.'),
+    'thermal_tau': (10.0, 0.5, 120.0, 'Time constant of the thermal model (s).'),
+    'ramp_in': (0.3, 0.0, 5.0, 'Force ramp-in time when inputs become fresh (s).'),
+    'ramp_out': (0.015, 0.0, 0.02, 'Force ramp-out time on stale inputs or off (s).'),
+    'stale_timeout': (0.1, 0.01, 0.1, 'Inputs older than this are stale (s).'),
+    'max_extrapolation': (0.02, 0.0, 0.05, 'Longest extrapolation of pose or setpoint (s).'),
+    'interpolation_delay': (0.01, 0.0, 0.05, 'Render the setpoint path this late (s).'),
+    'max_damping': (5.0, 0.0, 20.0, 'Cap of the passivity controller damping (N s/m).'),
+    'servo_rate': (1000.0, 100.0, 2000.0, 'Servo loop rate (Hz).'),
+    'publish_rate': (250.0, 10.0, 1000.0, 'Rate of /omni/force messages (Hz).'),
+    'marker_rate': (10.0, 0.0, 30.0, 'Rate of /guidance/markers (Hz); 0 = off.'),
+    'servo_spin': (0.0, 0.0, 0.0005, 'Busy-wait before each servo deadline (s).'),
+}
+#: Parameters that may change while the node runs (the servo rates may not).
+_LIVE = {'mode', 'passivity', *(set(_FLOAT_PARAMS) - {'servo_rate', 'publish_rate',
+                                                    'marker_rate', 'servo_spin'})}
+# servo_priority, workspace_config and config_root are start-up only as well.
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class GuidanceNode(Node):
+    """ROS shell around the force renderer and its servo thread."""
+
+    def __init__(self) -> None:
+        super().__init__('guidance')
+        values = {name: ros_util.declare_float(self, name, *spec)
+                  for name, spec in _FLOAT_PARAMS.items()}
+        mode = ros_util.declare_choice(self, 'mode', 'active', MODES,
+                                       'active: learned-path guidance; passive: centring '
+                                       'during teleoperation; off: zero force.')
+        priority = ros_util.declare_int(self, 'servo_priority', 0, 0, 99,
+                                        'SCHED_FIFO priority of the servo thread (0: normal '
+                                        'scheduling; > 0 needs CAP_SYS_NICE).')
+        passivity = ros_util.declare_bool(self, 'passivity', True,
+                                          'Time-domain passivity controller on.')
+        config_root = ros_util.declare_str(
+            self, 'config_root', str(default_config_path().parent),
+            'Directory that workspace_config must lie in.')
+        workspace_config = ros_util.declare_str(
+            self, 'workspace_config', 'workspace.yaml',
+            'Workspace map YAML (relative to config_root).')
+        self.workspace = WorkspaceMap.from_yaml(resolve_inside(workspace_config, config_root))
+        self._values = {**values, 'mode': mode, 'passivity': passivity}
+        self.renderer = ForceRenderer(self._config())
+
+        self._cmd_vel: tuple[float, np.ndarray] | None = None
+        self._last_target: tuple[float, np.ndarray] | None = None
+        self._path: deque[Point] = deque(maxlen=PATH_POINTS)
+        self._last_warn: dict[str, float] = {}
+        self._twist = np.zeros(3)
+        self._rejected_forces = 0
+
+        qos = ros_util.STREAM_QOS
+        self.force_pub = self.create_publisher(WrenchStamped, '/omni/force', qos)
+        self.stats_pub = self.create_publisher(String, '/guidance/servo_stats', 10)
+        self.marker_pub = self.create_publisher(MarkerArray, '/guidance/markers', 10)
+        self.create_subscription(PoseStamped, '/skill/target', self._on_target, qos)
+        self.create_subscription(TwistStamped, '/arm/cmd_vel', self._on_cmd_vel, qos)
+        self.create_subscription(PoseStamped, '/omni/pose', self._on_pose, qos)
+        self.create_subscription(TwistStamped, '/omni/twist', self._on_twist, qos)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        servo_rate = values['servo_rate']
+        self._decimation = max(1, round(servo_rate / values['publish_rate']))
+        self._dt = 1.0 / servo_rate
+        self._tick = 0
+        # A 1 kHz thread beside the executor: hand the GIL over quickly (default 5 ms).
+        sys.setswitchinterval(0.0001)
+        self.servo = ServoLoop(servo_rate, self._servo_tick, spin=values['servo_spin'],
+                               priority=priority)
+        self.create_timer(1.0, self._publish_stats)
+        if values['marker_rate'] > 0.0:
+            self.create_timer(1.0 / values['marker_rate'], self._publish_markers)
+        self.servo.start()
+        time.sleep(0.01)
+        if self.servo.priority_error:
+            self.get_logger().warning(f'{self.servo.priority_error}; normal scheduling')
+        self.get_logger().info(
+            f'guidance: mode {mode}, K {values["stiffness"]} N/m, B {values["damping"]} N s/m, '
+            f'limit {values["force_limit"]} N, servo {servo_rate:.0f} Hz, '
+            f'/omni/force at {servo_rate / self._decimation:.0f} Hz')
+
+    # parameters ------------------------------------------------------------------------
+    def _config(self) -> RendererConfig:
+        v = self._values
+        return RendererConfig(**{k: v[k] for k in RendererConfig.__dataclass_fields__})
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        frozen = sorted(set(changes) - _LIVE - {'use_sim_time'})
+        if frozen:
+            return SetParametersResult(successful=False,
+                                       reason=f'{frozen} can only be set at start-up')
+        if 'mode' in changes and changes['mode'] not in MODES:
+            return SetParametersResult(successful=False,
+                                       reason=f'mode must be one of {list(MODES)}')
+        self._values.update({k: v for k, v in changes.items() if k in _LIVE})
+        self.renderer.apply_config(self._config())
+        self.get_logger().info(f'guidance parameters changed: {changes}')
+        return SetParametersResult(successful=True)
+
+    # inputs ----------------------------------------------------------------------------
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -math.inf) >= 1.0:
+            self._last_warn[key] = now
+            self.get_logger().warning(text)
+
+    def _on_cmd_vel(self, msg: TwistStamped) -> None:
+        v = msg.twist.linear
+        vel = np.array([v.x, v.y, v.z])
+        if not np.all(np.isfinite(vel)):
+            self._warn('cmd_vel', 'dropping /arm/cmd_vel with NaN or inf')
+            return
+        self._cmd_vel = (_stamp_s(msg.header.stamp), self.workspace.velocity_to_device(vel))
+
+    def _on_target(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        robot = np.array([p.x, p.y, p.z])
+        t = _stamp_s(msg.header.stamp)
+        if not (np.all(np.isfinite(robot)) and math.isfinite(t)):
+            self._warn('target', 'dropping /skill/target with NaN or inf')
+            return
+        device = self.workspace.to_device(robot)
+        if not self.workspace.in_device_box(device):
+            self._warn('box', f'/skill/target {np.round(robot, 4).tolist()} maps outside the '
+                              'device box; clamped')
+            device = self.workspace.clamp_device(device)
+        vel = None
+        if self._cmd_vel is not None and abs(self._cmd_vel[0] - t) <= 0.05:
+            vel = self._cmd_vel[1]
+        elif self._last_target is not None and 0.0 < t - self._last_target[0] <= 0.05:
+            vel = (device - self._last_target[1]) / (t - self._last_target[0])
+        self._last_target = (t, device)
+        if self.renderer.update_setpoint(t, device, vel):
+            self._path.append(Point(x=float(device[0]), y=float(device[1]), z=float(device[2])))
+        else:
+            self._warn('order', '/skill/target not newer than the previous one; dropped')
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        v = msg.twist.linear
+        vel = np.array([v.x, v.y, v.z])
+        if np.all(np.isfinite(vel)):
+            self._twist = vel
+        else:
+            self._warn('twist', 'dropping /omni/twist with NaN or inf')
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        if not self.renderer.update_device(_stamp_s(msg.header.stamp),
+                                           np.array([p.x, p.y, p.z]), self._twist):
+            self._warn('pose', 'dropping /omni/pose with NaN or inf')
+
+    # servo -----------------------------------------------------------------------------
+    def _servo_tick(self, deadline: float) -> None:
+        force = self.renderer.tick(time.time(), self._dt)
+        self._tick += 1
+        if self._tick % self._decimation == 0:
+            self._publish_force(force)
+
+    def _publish_force(self, force: np.ndarray) -> None:
+        msg = WrenchStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = 'omni'
+        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(f) for f in force)
+        self.force_pub.publish(msg)
+
+    def servo_summary(self) -> dict:
+        """Servo timing summary (seconds) plus error and rejection counters."""
+        summary = self.servo.stats.summary()
+        summary.update(errors=self.servo.errors, last_error=self.servo.last_error,
+                       rejected_inputs=self.renderer.rejected_inputs,
+                       rejected_forces=self.renderer.safety.rejected,
+                       passivity_energy=self.renderer.passivity.energy,
+                       passivity_dissipated=self.renderer.passivity.dissipated)
+        return summary
+
+    def _publish_stats(self) -> None:
+        summary = self.servo_summary()
+        summary['window'] = self.servo.stats.take_window()
+        self.stats_pub.publish(String(data=json.dumps(summary)))
+        if self.servo.errors:
+            self._warn('servo', f'servo tick errors: {self.servo.errors} '
+                                f'(last: {self.servo.last_error})')
+        if summary['rejected_forces'] > self._rejected_forces:
+            self._rejected_forces = summary['rejected_forces']
+            self._warn('force', 'dropped non-finite field forces (total '
+                                f'{self._rejected_forces}); published zero instead')
+
+    def _publish_markers(self) -> None:
+        stamp = self.get_clock().now().to_msg()
+        path = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns='guidance', id=0)
+        path.header.frame_id = 'omni'
+        path.header.stamp = stamp
+        path.scale.x = 0.001
+        path.color.g, path.color.b, path.color.a = 0.6, 1.0, 1.0
+        path.pose.orientation.w = 1.0
+        path.points = list(self._path)
+        arrow = Marker(type=Marker.ARROW, action=Marker.ADD, ns='guidance', id=1)
+        arrow.header = path.header
+        arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.002, 0.004, 0.004
+        arrow.color.r, arrow.color.g, arrow.color.a = 1.0, 0.3, 1.0
+        arrow.pose.orientation.w = 1.0
+        tail = self.renderer.position
+        head = tail + self.renderer.force * ARROW_SCALE
+        arrow.points = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in (tail, head)]
+        if len(path.points) < 2:
+            path.action = Marker.DELETE
+        self.marker_pub.publish(MarkerArray(markers=[path, arrow]))
+
+    # shutdown --------------------------------------------------------------------------
+    def shutdown(self) -> None:
+        """Stop the servo, publish an explicit zero force and log the servo statistics."""
+        self.servo.stop()
+        for _ in range(3):
+            self._publish_force(np.zeros(3))
+        self.force_pub.wait_for_all_acked(Duration(seconds=0.5))
+        self.get_logger().info(f'servo stats: {json.dumps(self.servo_summary())}')
+
+
+def _shutdown(node: Node) -> None:
+    if isinstance(node, GuidanceNode):
+        node.shutdown()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``guidance_node``."""
+    return ros_util.run_node(GuidanceNode, args, on_shutdown=_shutdown)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,138 @@
+"""Pure closed-loop simulation of a novice writing with and without haptic guidance.
+
+The novice is :class:`haptic_teleop.hands.NoviceHand` (an impedance hand tracking a distorted,
+slower template) holding :class:`haptic_teleop.stylus.StylusSim`, integrated at 1 kHz. In a
+guided trial the device adds the force of :class:`guidance.renderer.ForceRenderer` - the very
+servo computation of the guidance node - fed with the target's setpoints at 100 Hz (as the
+learner streams them) and with the stylus state every tick; the trial lasts as long as the
+target. Unguided, the novice writes its own template alone.
+
+Learning over trials (:func:`training_session`): after each guided trial the novice's template
+moves toward what it felt, ``template <- template + alpha (felt - template)`` on normalised
+time (the template's duration moves the same way), and the next trial starts from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from guidance.renderer import ForceRenderer, RendererConfig
+from haptic_teleop.hands import ImpedanceHand, NoviceHand
+from haptic_teleop.handwriting import PEN_DOWN_Z
+from haptic_teleop.stylus import StylusSim
+from haptic_teleop.trajectory import Trajectory
+
+#: Servo and setpoint rates of the simulated loop (Hz).
+SERVO_RATE = 1000.0
+SETPOINT_RATE = 100.0
+
+#: Gains tuned for the novice hand (80 N/m grip): see test_novice_transfer.py.
+TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=4.0, ramp_in=0.1,
+                              interpolation_delay=0.0, passivity=True)
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One trial: the stylus trajectory (device frame, with pen) and the device force (N)."""
+
+    trajectory: Trajectory
+    force: np.ndarray
+
+    @property
+    def peak_force(self) -> float:
+        """Largest device force magnitude during the trial (N)."""
+        return float(np.max(np.linalg.norm(self.force, axis=1))) if len(self.force) else 0.0
+
+
+def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
+              config: RendererConfig = TRIAL_CONFIG, start: np.ndarray | None = None,
+              ) -> TrialRecord:
+    """Simulate one trial: unguided if ``target`` is None, else guided along ``target``.
+
+    The stylus starts at rest at ``start`` (default: the target's first point when guided,
+    the hand's template start when not). The guided trial lasts ``target.duration``.
+    """
+    dt = 1.0 / SERVO_RATE
+    if target is not None:
+        target = target.shifted_to_zero().with_finite_velocity()
+    first = hand.template.pos[0] if target is None else target.pos[0]
+    stylus = StylusSim(dt=dt, start=first if start is None else start,
+                       force_limit=config.force_limit or 1e-9)
+    renderer = ForceRenderer(config) if target is not None else None
+    duration = hand.duration if target is None else target.duration
+    steps = int(round(duration / dt))
+    decimation = int(round(SERVO_RATE / SETPOINT_RATE))
+    t = np.arange(steps + 1) * dt
+    pos = np.empty((steps + 1, 3))
+    vel = np.empty((steps + 1, 3))
+    force = np.zeros((steps + 1, 3))
+    pos[0], vel[0] = stylus.pos, stylus.vel
+    if target is not None:
+        target_rate = (len(target) - 1) / max(target.duration, 1e-9)
+        index = np.minimum(np.round(t[::decimation] * target_rate).astype(int), len(target) - 1)
+    for k in range(steps):
+        now = t[k]
+        device = np.zeros(3)
+        if renderer is not None:
+            if k % decimation == 0:
+                i = index[k // decimation]
+                renderer.update_setpoint(now, target.pos[i], target.vel[i])
+            renderer.update_device(now, stylus.pos, stylus.vel)
+            device = renderer.tick(now, dt)
+        force[k] = device
+        stylus.step(hand.force(now, stylus.pos, stylus.vel), device)
+        pos[k + 1], vel[k + 1] = stylus.pos, stylus.vel
+    trajectory = Trajectory(t, pos, vel, pos[:, 2] <= PEN_DOWN_Z)
+    return TrialRecord(trajectory, force)
+
+
+def novice_trial(text: str, seed: int = 0, target: Trajectory | None = None,
+                 config: RendererConfig = TRIAL_CONFIG) -> Trajectory:
+    """Simulate the novice writing ``text`` (guided along ``target`` if given); the stylus path."""
+    return run_trial(NoviceHand(text, seed), target, config).trajectory
+
+
+def adapt_template(template: Trajectory, felt: Trajectory, alpha: float) -> Trajectory:
+    """Move ``template`` toward ``felt`` by ``alpha`` in shape and duration (normalised time)."""
+    if not 0.0 <= alpha <= 1.0:
+        raise ValueError(f'alpha must be in [0, 1], got {alpha}')
+    template = template.shifted_to_zero()
+    felt = felt.shifted_to_zero()
+    duration = template.duration + alpha * (felt.duration - template.duration)
+    rate = (len(template) - 1) / max(template.duration, 1e-9)
+    count = max(2, int(round(duration * rate)) + 1)
+    tau = np.linspace(0.0, 1.0, count)
+    own = _at_phase(template, tau)
+    other = _at_phase(felt, tau)
+    pos = own + alpha * (other - own)
+    t = tau * duration
+    return Trajectory(t, pos, np.gradient(pos, t, axis=0), pos[:, 2] <= PEN_DOWN_Z)
+
+
+def _at_phase(traj: Trajectory, tau: np.ndarray) -> np.ndarray:
+    phase = (traj.t - traj.t[0]) / max(traj.duration, 1e-9)
+    return np.column_stack([np.interp(tau, phase, traj.pos[:, a]) for a in range(3)])
+
+
+def training_session(text: str, target: Trajectory, trials: int = 5, alpha: float = 0.5,
+                     seed: int = 0, config: RendererConfig = TRIAL_CONFIG,
+                     ) -> dict[str, list[TrialRecord]]:
+    """Alternate unguided and guided trials, the template learning after each guided one.
+
+    Returns ``{'unguided': [...], 'guided': [...]}`` with ``trials + 1`` unguided records
+    (before training and after each guided trial) and ``trials`` guided records.
+    """
+    novice = NoviceHand(text, seed)
+    hand = ImpedanceHand(novice.template, novice.stiffness, novice.damping, novice.feedforward)
+    unguided = [run_trial(hand)]
+    guided = []
+    for _ in range(trials):
+        record = run_trial(hand, target, config)
+        guided.append(record)
+        template = adapt_template(hand.template, record.trajectory, alpha)
+        hand = ImpedanceHand(template, hand.stiffness, hand.damping, hand.feedforward)
+        unguided.append(run_trial(hand))
+    return {'unguided': unguided, 'guided': guided}
+

@@ -1,0 +1,157 @@
+"""Per-servo-tick force rendering: device-state extrapolation, field, passivity, safety.
+
+:class:`ForceRenderer` is the whole servo-loop computation of the guidance node without ROS:
+the node feeds it device samples and setpoints (with their stamps) and calls :meth:`tick`
+at the servo rate. Times are seconds on the clock of the stamps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import threading
+
+import numpy as np
+
+from guidance.fields import CentringField, GuidanceField
+from guidance.passivity import PassivityObserver
+from guidance.safety import ForceLimiter, Ramp, SafetyChain, Watchdog
+
+MODES = ('active', 'passive', 'off')
+#: Inputs beyond these magnitudes are physically impossible for a desktop device: dropped.
+MAX_POSITION = 1.0
+MAX_SPEED = 10.0
+
+
+def plausible(pos: np.ndarray, vel: np.ndarray | None) -> bool:
+    """Whether a position (m) and velocity (m/s) are finite and physically possible."""
+    if not (np.all(np.isfinite(pos)) and np.all(np.abs(pos) <= MAX_POSITION)):
+        return False
+    return vel is None or bool(np.all(np.isfinite(vel)) and np.all(np.abs(vel) <= MAX_SPEED))
+
+
+@dataclass
+class RendererConfig:
+    """Parameters of :class:`ForceRenderer` (the node's parameters, same names and units)."""
+
+    mode: str = 'active'
+    stiffness: float = 300.0
+    damping: float = 2.0
+    deadband: float = 0.0
+    centring_stiffness: float = 40.0
+    centring_damping: float = 0.5
+    centring_lag: float = 0.15
+    force_limit: float = 3.3
+    continuous_limit: float = 0.0
+    thermal_tau: float = 10.0
+    ramp_in: float = 0.3
+    ramp_out: float = 0.015
+    stale_timeout: float = 0.1
+    max_extrapolation: float = 0.02
+    interpolation_delay: float = 0.01
+    passivity: bool = True
+    max_damping: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f'mode must be one of {MODES}, got {self.mode!r}')
+
+
+class ForceRenderer:
+    """Thread-safe state of the servo loop (inputs from callbacks, ticks from the servo)."""
+
+    def __init__(self, config: RendererConfig | None = None) -> None:
+        self.config = config or RendererConfig()
+        self._lock = threading.Lock()
+        self.rejected_inputs = 0
+        self._device: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.force = np.zeros(3)
+        self.position = np.zeros(3)
+        self.apply_config(self.config)
+
+    def apply_config(self, config: RendererConfig) -> None:
+        """(Re)build the field and safety stages from ``config`` (ramps in from zero)."""
+        c = config
+        with self._lock:
+            self.config = c
+            if not hasattr(self, 'guidance'):
+                self.guidance = GuidanceField(max_extrapolation=c.max_extrapolation)
+            self.guidance.set_gains(c.stiffness, c.damping, c.deadband)
+            self.centring = CentringField(c.centring_stiffness, c.centring_damping,
+                                          c.centring_lag)
+            limiter = ForceLimiter(c.force_limit, c.continuous_limit or None, c.thermal_tau)
+            if hasattr(self, 'safety'):  # the motors do not cool down on a parameter change
+                limiter.heat = self.safety.limiter.heat
+            self.safety = SafetyChain(limiter, Ramp(c.ramp_in, c.ramp_out))
+            self.watchdog = Watchdog(c.stale_timeout)
+            self.passivity = PassivityObserver(max_damping=c.max_damping)
+            if self._device is not None:
+                self.watchdog.feed('device', self._device[0])
+
+    # inputs ------------------------------------------------------------------------------
+    def update_device(self, t: float, pos: np.ndarray, vel: np.ndarray) -> bool:
+        """Store a device sample (device frame); False (dropped) if not :func:`plausible`."""
+        pos = np.asarray(pos, dtype=float).reshape(3)
+        vel = np.asarray(vel, dtype=float).reshape(3)
+        if not (np.isfinite(t) and plausible(pos, vel)):
+            self.rejected_inputs += 1
+            return False
+        with self._lock:
+            self._device = (float(t), pos, vel)
+            self.watchdog.feed('device', t)
+        return True
+
+    def update_setpoint(self, t: float, pos: np.ndarray, vel: np.ndarray) -> bool:
+        """Append a guidance setpoint (device frame); False (dropped) if bad or out of order."""
+        pos = np.asarray(pos, dtype=float).reshape(3)
+        vel = None if vel is None else np.asarray(vel, dtype=float).reshape(3)
+        if not (np.isfinite(t) and plausible(pos, vel)):
+            self.rejected_inputs += 1
+            return False
+        with self._lock:
+            stale_gap = t - self.guidance.last_setpoint_time > self.config.stale_timeout
+            if stale_gap and self.guidance.has_setpoints:
+                self.guidance.clear()  # a new run of the skill: do not bridge the gap
+            ok = self.guidance.add_setpoint(t, pos, vel)
+            if ok:
+                self.watchdog.feed('setpoint', t)
+        if not ok:
+            self.rejected_inputs += 1
+        return ok
+
+    # servo tick --------------------------------------------------------------------------
+    def inputs_fresh(self, now: float) -> bool:
+        """Whether the inputs the current mode needs are fresh at ``now``."""
+        needed = ('device', 'setpoint') if self.config.mode == 'active' else ('device',)
+        return self.watchdog.fresh(now, needed)
+
+    def tick(self, now: float, dt: float) -> np.ndarray:
+        """Safe force (device frame, N) to apply for the next ``dt`` s."""
+        with self._lock:
+            c = self.config
+            raw = np.zeros(3)
+            vel = np.zeros(3)
+            enabled = c.mode != 'off' and self._device is not None and self.inputs_fresh(now)
+            if self._device is not None:
+                t_dev, pos, vel = self._device
+                ahead = min(max(now - t_dev, 0.0), c.max_extrapolation)
+                self.position = pos + vel * ahead
+                if c.mode == 'active' and self.guidance.has_setpoints:
+                    raw = self.guidance.force(now - c.interpolation_delay, self.position, vel)
+                elif c.mode == 'passive':
+                    raw = self.centring.force(dt, self.position, vel)
+            if c.passivity and enabled:
+                raw = self.passivity.step(raw, vel, dt)
+            force = self.safety.step(raw, enabled, dt)
+            if c.passivity:
+                self.passivity.record_applied(force)
+            self.force = force
+            return force
+
+    def centre(self, now: float) -> np.ndarray | None:
+        """Return the current field centre (device frame), or None."""
+        with self._lock:
+            if self.config.mode == 'active' and self.guidance.has_setpoints:
+                return self.guidance.centre(now - self.config.interpolation_delay)[0]
+            if self.config.mode == 'passive':
+                return self.centring.centre
+            return None

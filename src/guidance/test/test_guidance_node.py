@@ -1,0 +1,131 @@
+import math
+import threading
+import time
+
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+import pytest
+
+from haptic_teleop.ros_util import STREAM_QOS
+
+pytestmark = pytest.mark.ros
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _norm(msg) -> float:
+    f = msg.wrench.force
+    return math.sqrt(f.x * f.x + f.y * f.y + f.z * f.z)
+
+
+class InputStreamer:
+    """Publish /skill/target and /omni/pose at 100 Hz from the test's client node."""
+
+    def __init__(self, node, target_xyz, device_xyz):
+        self.node = node
+        self.target_pub = node.create_publisher(PoseStamped, '/skill/target', STREAM_QOS)
+        self.pose_pub = node.create_publisher(PoseStamped, '/omni/pose', STREAM_QOS)
+        self.target_xyz, self.device_xyz = target_xyz, device_xyz
+        self.last_sent = 0.0
+        self.nan_pose = False
+        self._lock = threading.Lock()
+        self.timer = node.create_timer(0.01, self._send)
+
+    def _send(self) -> None:
+        now = self.node.get_clock().now()
+        for pub, xyz, frame in ((self.target_pub, self.target_xyz, 'arm_base'),
+                                (self.pose_pub, self.device_xyz, 'omni')):
+            msg = PoseStamped()
+            msg.header.stamp = now.to_msg()
+            msg.header.frame_id = frame
+            if self.nan_pose and frame == 'omni':
+                xyz = (math.nan, 0.0, 0.0)
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = xyz
+            msg.pose.orientation.w = 1.0
+            pub.publish(msg)
+        self.last_sent = now.nanoseconds * 1e-9
+
+    def stop(self) -> None:
+        self.timer.cancel()
+
+
+def test_force_toward_target_then_zero_on_stale_and_on_sigint(ros_graph):
+    proc = ros_graph.start('guidance_node', params={'stiffness': 300.0, 'damping': 0.0,
+                                                    'ramp_in': 0.05, 'passivity': False})
+    ros_graph.wait_for_topic('/omni/force')
+    forces = ros_graph.subscribe('/omni/force', WrenchStamped, STREAM_QOS)
+    # target 10 mm to the device's +x (robot x = 0.30 + 0.01), the stylus at the origin
+    streamer = InputStreamer(ros_graph.node, (0.31, 0.0, 0.001), (0.0, 0.0, 0.0))
+    ros_graph.wait_until(lambda: forces and abs(_norm(forces[-1]) - 3.0) < 0.05, 20.0,
+                         'guidance force after the ramp-in')
+    f = forces[-1].wrench.force
+    assert forces[-1].header.frame_id == 'omni'
+    assert f.x == pytest.approx(3.0, abs=0.05)  # K (c - x) = 300 N/m * 10 mm, toward +x
+    assert abs(f.y) < 0.05 and abs(f.z) < 0.05
+
+    streamer.stop()
+    time.sleep(0.05)  # a callback that was running when the timer was cancelled is done
+    stopped_at = streamer.last_sent
+    time.sleep(0.5)
+    late = [m for m in list(forces) if _stamp(m) >= stopped_at + 0.1 + 0.02]
+    assert len(late) > 20  # the node keeps publishing (250 Hz) after the inputs stop
+    assert max(_norm(m) for m in late) == 0.0
+
+    streamer = InputStreamer(ros_graph.node, (0.31, 0.0, 0.001), (0.0, 0.0, 0.0))
+    ros_graph.wait_until(lambda: _norm(forces[-1]) > 2.5, 20.0, 'force again')
+    streamer.nan_pose = True
+    time.sleep(0.3)
+    streamer.stop()
+    assert 'dropping /omni/pose with NaN' in proc.log()
+    streamer = InputStreamer(ros_graph.node, (0.31, 0.0, 0.001), (0.0, 0.0, 0.0))
+    ros_graph.wait_until(lambda: _norm(forces[-1]) > 2.5, 20.0, 'force after NaN')
+    count = len(forces)
+    assert proc.stop() == 0  # SIGINT
+    time.sleep(0.3)
+    streamer.stop()
+    assert len(forces) > count
+    assert _norm(forces[-1]) == 0.0
+    assert 'servo stats' in proc.log()
+
+
+def test_out_of_range_parameter_refused(ros_graph):
+    proc = ros_graph.start('guidance_node', params={'force_limit': 5.0})
+    assert proc.popen.wait(30) == 2
+    assert 'force_limit out of range' in proc.log()
+
+
+def _set_parameter(ros_graph, name, value):
+    from rcl_interfaces.msg import Parameter, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter as RclpyParameter
+
+    request = SetParameters.Request()
+    value_msg: ParameterValue = RclpyParameter(name, value=value).get_parameter_value()
+    request.parameters = [Parameter(name=name, value=value_msg)]
+    return ros_graph.call('/guidance/set_parameters', SetParameters, request).results[0]
+
+
+def test_runtime_parameters_ranges_and_mode_switch(ros_graph):
+    ros_graph.start('guidance_node', params={'stiffness': 100.0, 'damping': 0.0,
+                                             'ramp_in': 0.02, 'passivity': False})
+    ros_graph.wait_for_topic('/omni/force')
+    forces = ros_graph.subscribe('/omni/force', WrenchStamped, STREAM_QOS)
+    streamer = InputStreamer(ros_graph.node, (0.31, 0.0, 0.001), (0.0, 0.0, 0.0))
+    ros_graph.wait_until(lambda: forces and abs(_norm(forces[-1]) - 1.0) < 0.02, 20.0,
+                         '1 N force')
+    assert _norm(forces[-1]) == pytest.approx(1.0, abs=0.02)  # 100 N/m * 10 mm
+
+    refused = _set_parameter(ros_graph, 'stiffness', 5000.0)
+    assert not refused.successful
+    assert 'range' in refused.reason.lower()
+    assert not _set_parameter(ros_graph, 'servo_rate', 500.0).successful  # start-up only
+    assert not _set_parameter(ros_graph, 'mode', 'wild').successful
+
+    assert _set_parameter(ros_graph, 'stiffness', 250.0).successful
+    ros_graph.wait_until(lambda: abs(_norm(forces[-1]) - 2.5) < 0.05, 20.0, '2.5 N force')
+    assert _set_parameter(ros_graph, 'mode', 'off').successful
+    switched = len(forces)
+    time.sleep(0.3)
+    assert max(_norm(m) for m in list(forces)[switched + 10:]) == 0.0
+    streamer.stop()
