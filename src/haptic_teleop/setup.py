@@ -19,10 +19,17 @@ setup(
     zip_safe=False,
     maintainer='Skill Transfer Maintainers',
     maintainer_email='skill-transfer@example.org',
-    description='Simulated Phantom Omni with human hand models, workspace mapping, bag recording, replay and demo import.',
+    description=('Simulated Phantom Omni with human hand models, workspace mapping, bag '
+                 'recording, replay and demo import.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'omni_device_node = haptic_teleop.omni_device_node:main',
+            'workspace_mapper_node = haptic_teleop.workspace_mapper_node:main',
+            'bag_recorder_node = haptic_teleop.bag_recorder_node:main',
+            'bag_player_node = haptic_teleop.bag_player_node:main',
+            'demo_import = haptic_teleop.demo_import:main',
+            'make_expert_bags = haptic_teleop.make_expert_bags:main',
         ],
     },
 )

@@ -1,1 +1,1 @@
-"""Simulated Phantom Omni with human hand models, workspace mapping, bag recording, replay and demo import."""
+"""Simulated Phantom Omni, human hand models, workspace mapping, bag record/replay, demo import."""

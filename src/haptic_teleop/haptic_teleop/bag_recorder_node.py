@@ -1,0 +1,196 @@
+"""Bag recorder: chosen topics, as serialised CDR straight off DDS, into a rosbag2 MCAP bag.
+
+Subscriptions (raw, no deserialisation) are made at start-up for every topic in ``topics``
+whose type is known (a publisher exists or it is a contract topic) and retried every 0.5 s for
+the rest, so recording starts without a discovery gap. ~/start opens a new bag at
+``bag_path`` (resolved inside ``data_root``; an existing bag is never overwritten), ~/stop
+closes it. Messages are stamped with their receive time in the subscription callback and
+written by a separate thread, so finishing a segment (file close, fsync) never delays the
+reception of the next messages. Bags are written in segments (haptic_teleop.bag_io.BagWriter):
+a killed recorder leaves a readable bag up to its last finished segment.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
+
+from haptic_teleop import ros_util
+from haptic_teleop.bag_io import BagError, BagWriter
+from haptic_teleop.paths import resolve_inside
+from haptic_teleop.ros_msgs import message_class
+
+#: Types of the contract's topics, so they can be subscribed before any publisher appears.
+CONTRACT_TYPES = {
+    '/omni/pose': 'geometry_msgs/msg/PoseStamped',
+    '/omni/twist': 'geometry_msgs/msg/TwistStamped',
+    '/omni/pen_down': 'std_msgs/msg/Bool',
+    '/omni/force': 'geometry_msgs/msg/WrenchStamped',
+    '/omni/state': 'std_msgs/msg/String',
+    '/arm/cmd_vel': 'geometry_msgs/msg/TwistStamped',
+    '/arm/ee_pose': 'geometry_msgs/msg/PoseStamped',
+    '/arm/ee_twist': 'geometry_msgs/msg/TwistStamped',
+    '/arm/joint_states': 'sensor_msgs/msg/JointState',
+    '/arm/pen_contact': 'std_msgs/msg/Bool',
+    '/skill/target': 'geometry_msgs/msg/PoseStamped',
+}
+
+#: The topics of an expert demonstration (the default of ``topics``).
+DEMO_TOPICS = ['/omni/pose', '/omni/twist', '/omni/pen_down', '/arm/ee_pose', '/arm/ee_twist',
+               '/arm/joint_states', '/arm/pen_contact', '/arm/cmd_vel']
+
+#: Deep reliable queue: a burst of messages waits instead of being dropped.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                        reliability=ReliabilityPolicy.RELIABLE)
+
+
+class BagRecorderNode(Node):
+    """Records ``topics`` between ~/start and ~/stop."""
+
+    def __init__(self) -> None:
+        super().__init__('bag_recorder')
+        self.topics = ros_util.declare_str_list(self, 'topics', DEMO_TOPICS, 'Topics to record.')
+        if not self.topics or any(not t.startswith('/') for t in self.topics):
+            raise ValueError(f'topics must be absolute topic names, got {self.topics}')
+        self.data_root = ros_util.declare_str(self, 'data_root', 'bags',
+                                              'Directory bag paths must stay inside.')
+        ros_util.declare_str(self, 'bag_path', '',
+                             'Bag directory to write on ~/start (relative to data_root; '
+                             'empty: a timestamped name).')
+        self.segment_s = ros_util.declare_float(
+            self, 'segment_s', 2.0, 0.2, 600.0,
+            'Seconds per finished MCAP segment (what survives a crash).')
+        self.types: dict[str, str] = {}
+        self.writer: BagWriter | None = None
+        self.counts: dict[str, int] = {}
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.thread: threading.Thread | None = None
+        self.write_errors = 0
+        self.close_error: Exception | None = None
+        self.create_service(Trigger, '~/start', self._on_start)
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        # keeps looking for topics that appear later (and keeps the executor responsive)
+        self.create_timer(0.5, self._subscribe_known)
+        self._subscribe_known()
+        self.get_logger().info(f'recorder for {self.topics} under {self.data_root}')
+
+    def _subscribe_known(self) -> None:
+        if len(self.types) == len(self.topics):
+            return
+        graph = dict(self.get_topic_names_and_types())
+        for topic in self.topics:
+            if topic in self.types:
+                continue
+            found = graph.get(topic)
+            msgtype = found[0] if found else CONTRACT_TYPES.get(topic)
+            if msgtype is None:
+                continue
+            try:
+                cls = message_class(msgtype)
+            except ValueError as error:
+                self.get_logger().error(f'cannot record {topic}: {error}',
+                                        throttle_duration_sec=10.0)
+                continue
+            self.create_subscription(cls, topic, lambda data, t=topic: self._on_message(t, data),
+                                     RECORD_QOS, raw=True)
+            self.types[topic] = msgtype
+            if self.writer is not None:
+                self.queue.put(('', topic, msgtype))  # declared by the writer thread
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self.writer is None:
+            return
+        self.queue.put((topic, self.get_clock().now().nanoseconds, data))
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def _drain(self, writer: BagWriter) -> None:
+        """Writer thread: append queued messages until the ``None`` sentinel, then close.
+
+        Items are ``(topic, t_ns, data)``, or ``('', topic, msgtype)`` to declare a topic.
+        """
+        while True:
+            item = self.queue.get()
+            if item is None:
+                break
+            try:
+                if item[0]:
+                    writer.write(*item)
+                else:
+                    writer.add_topic(item[1], item[2])
+            except (BagError, OSError) as error:
+                self.write_errors += 1
+                self.get_logger().error(f'write to {writer.path} failed: {error}',
+                                        throttle_duration_sec=1.0)
+        try:
+            writer.close()
+        except (BagError, OSError) as error:
+            self.close_error = error
+
+    def _on_start(self, request, response):
+        response.success = False
+        if self.writer is not None:
+            response.message = f'already recording to {self.writer.path}'
+            return response
+        name = str(self.get_parameter('bag_path').value) or time.strftime('rec_%Y%m%d_%H%M%S')
+        try:
+            path = resolve_inside(name, self.data_root)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            writer = BagWriter(path, segment_s=self.segment_s)
+            for topic, msgtype in self.types.items():
+                writer.add_topic(topic, msgtype)
+        except (ValueError, BagError, OSError) as error:
+            response.message = str(error)
+            return response
+        self.writer, self.counts, self.write_errors = writer, {}, 0
+        self.thread = threading.Thread(target=self._drain, args=(writer,), daemon=True)
+        self.thread.start()
+        response.success = True
+        response.message = json.dumps({
+            'bag_path': str(path), 'topics': dict(self.types),
+            'waiting_for': [t for t in self.topics if t not in self.types]})
+        self.get_logger().info(f'recording to {path}')
+        return response
+
+    def _on_stop(self, request, response):
+        if self.writer is None:
+            response.success = False
+            response.message = 'not recording'
+            return response
+        writer, self.writer = self.writer, None
+        self._finish()
+        if self.close_error is not None:
+            response.success = False
+            response.message = f'closing {writer.path} failed: {self.close_error}'
+            self.close_error = None
+            return response
+        response.success = True
+        response.message = json.dumps({'bag_path': str(writer.path),
+                                       'messages': writer.message_count,
+                                       'per_topic': dict(self.counts),
+                                       'write_errors': self.write_errors})
+        self.get_logger().info(f'closed {writer.path}: {writer.message_count} messages')
+        return response
+
+    def _finish(self) -> None:
+        """Let the writer thread write what is queued and close the bag."""
+        self.queue.put(None)
+        if self.thread is not None:
+            self.thread.join()
+            self.thread = None
+
+    def close(self) -> None:
+        """Finish an open bag (called on shutdown)."""
+        if self.writer is not None:
+            self.writer = None
+            self._finish()
+
+
+def main(args=None) -> int:
+    """Console script ``bag_recorder_node``."""
+    return ros_util.run_node(BagRecorderNode, args, on_shutdown=lambda node: node.close())

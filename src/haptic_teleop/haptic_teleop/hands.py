@@ -1,0 +1,113 @@
+"""Human hand models that move the stylus: an expert and a novice writer (impedance control).
+
+A hand tracks its internal plan (a template trajectory) with a spring-damper impedance and,
+knowing the device's feel, a feed-forward force. The expert is stiff and knows the device well,
+so the stylus reproduces the expert's plan; the novice's plan is distorted and its grip is
+compliant, so guidance forces on the device visibly change its path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from haptic_teleop.handwriting import expert_trajectory, novice_template
+from haptic_teleop.trajectory import Trajectory
+
+
+def min_jerk_transfer(start: np.ndarray, end: np.ndarray, duration: float,
+                      rate_hz: float = 1000.0) -> Trajectory:
+    """Plan a minimum-jerk reach from ``start`` to ``end`` (pen up) lasting ``duration`` s."""
+    count = max(2, int(round(duration * rate_hz)) + 1)
+    t = np.arange(count) / rate_hz
+    tau = t / t[-1]
+    shape = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    pos = np.asarray(start, float) + np.outer(shape, np.asarray(end, float) - start)
+    return Trajectory(t, pos, np.gradient(pos, t, axis=0), np.zeros(count, dtype=bool))
+
+
+def prepend(first: Trajectory, second: Trajectory) -> Trajectory:
+    """``first`` followed by ``second`` (time shifted to continue after ``first``)."""
+    dt = float(second.t[1] - second.t[0])
+    t2 = second.t - second.t[0] + first.t[-1] + dt
+    vel = None if first.vel is None or second.vel is None else np.vstack([first.vel, second.vel])
+    pen = None if first.pen is None or second.pen is None else np.concatenate([first.pen,
+                                                                               second.pen])
+    return Trajectory(np.concatenate([first.t, t2]), np.vstack([first.pos, second.pos]), vel, pen)
+
+
+class ImpedanceHand:
+    """A hand tracking ``template`` (times from 0) with stiffness, damping and feed-forward.
+
+    ``force(t, pos, vel)`` is the force the hand applies to the stylus at hand time ``t``
+    (held at the template's ends outside it). ``feedforward`` in [0, 1] is how much of the
+    device's own inertia and damping the hand compensates.
+    """
+
+    def __init__(self, template: Trajectory, stiffness: float, damping: float,
+                 feedforward: float, mass: float = 0.05, device_damping: float = 0.3) -> None:
+        if stiffness <= 0.0 or damping < 0.0 or not 0.0 <= feedforward <= 1.0:
+            raise ValueError('stiffness > 0, damping >= 0 and feedforward in [0, 1] required')
+        template = template.shifted_to_zero().with_finite_velocity()
+        self.template = template
+        self.stiffness = float(stiffness)
+        self.damping = float(damping)
+        self.feedforward = float(feedforward)
+        self.mass = float(mass)
+        self.device_damping = float(device_damping)
+        acc = np.gradient(template.vel, template.t, axis=0)
+        ff = self.feedforward * (self.mass * acc + self.device_damping * template.vel)
+        # one row per sample: planned position, velocity and feed-forward force
+        self._table = np.hstack([template.pos, template.vel, ff])
+        self._rate = (len(template) - 1) / max(template.duration, 1e-9)
+
+    @property
+    def duration(self) -> float:
+        """Length of the plan (s)."""
+        return self.template.duration
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Planned position, velocity and feed-forward force at hand time ``t``."""
+        if t <= 0.0 or t >= self.duration:
+            row = self._table[0 if t <= 0.0 else -1].copy()
+            row[3:] = 0.0
+        else:
+            x = t * self._rate
+            i = min(int(x), len(self._table) - 2)
+            w = x - i
+            row = (1.0 - w) * self._table[i] + w * self._table[i + 1]
+        return row[:3], row[3:6], row[6:]
+
+    def force(self, t: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Hand force on the stylus (N) at hand time ``t`` for the stylus state."""
+        ref_pos, ref_vel, ff = self.reference(t)
+        return self.stiffness * (ref_pos - pos) + self.damping * (ref_vel - vel) + ff
+
+
+class ExpertHand(ImpedanceHand):
+    """A practised writer: stiff grip (600 N/m), critically damped, full feed-forward."""
+
+    def __init__(self, text: str, seed: int, start: np.ndarray | None = None,
+                 stiffness: float = 600.0, damping: float = 11.0) -> None:
+        super().__init__(_with_reach(expert_trajectory(text, seed), start),
+                         stiffness, damping, feedforward=1.0)
+
+
+class NoviceHand(ImpedanceHand):
+    """A beginner: a distorted, slower plan, a compliant grip and little feed-forward."""
+
+    def __init__(self, text: str, seed: int, start: np.ndarray | None = None,
+                 stiffness: float = 80.0, damping: float = 3.0,
+                 feedforward: float = 0.5) -> None:
+        super().__init__(_with_reach(novice_template(text, seed), start),
+                         stiffness, damping, feedforward)
+
+
+def _with_reach(template: Trajectory, start: np.ndarray | None) -> Trajectory:
+    """Prefix a minimum-jerk reach from ``start`` when the stylus is elsewhere (> 1 mm)."""
+    if start is None:
+        return template
+    distance = float(np.linalg.norm(template.pos[0] - np.asarray(start, float)))
+    if distance <= 0.001:
+        return template
+    reach = min_jerk_transfer(start, template.pos[0], 0.3 + 5.0 * distance)
+    return prepend(reach, template)

@@ -1,0 +1,228 @@
+"""Simulated Phantom Omni: a stylus integrated at 1 kHz, moved by a hand model and /omni/force.
+
+Every publish tick (``publish_rate``, 100 Hz) the node integrates as many 1 ms substeps as wall
+time has passed (so the simulation keeps real time), then publishes /omni/pose, /omni/twist
+and /omni/pen_down. ``hand`` chooses who holds the stylus: ``expert`` or ``novice`` write
+``glyph`` after ~/start, ``none`` leaves the stylus to the device forces alone, and ``relay``
+runs no simulation but republishes a real driver's pose (``relay_topic``, by default
+/phantom/pose of the ROS 2 Phantom Omni / Geomagic Touch drivers) as /omni/pose, with a
+finite-difference twist, restamped and in the omni frame. /omni/state (latched JSON) says
+idle, writing or done.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
+
+from haptic_teleop import ros_util
+from haptic_teleop.hands import ExpertHand, ImpedanceHand, NoviceHand
+from haptic_teleop.handwriting import PEN_DOWN_Z, check_text, expert_trajectory
+from haptic_teleop.ros_msgs import json_msg, pose_msg, position_of, twist_msg
+from haptic_teleop.stylus import OMNI_FORCE_LIMIT, StylusSim
+from haptic_teleop.workspace import default_map
+
+HANDS = ('expert', 'novice', 'none', 'relay')
+FRAME = 'omni'
+#: Substeps integrated at most per tick: a stall of up to 0.25 s is caught up (real time).
+MAX_SUBSTEPS = 250
+
+
+class OmniDeviceNode(Node):
+    """The simulated device (or a relay of a real one); see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__('omni_device')
+        box = default_map()
+        self.hand_kind = ros_util.declare_choice(
+            self, 'hand', 'expert', HANDS, 'Who holds the stylus.')
+        self.glyph = check_text(ros_util.declare_str(
+            self, 'glyph', '3', 'Text the hand writes on ~/start (digits and Latin letters).'))
+        self.seed = ros_util.declare_int(self, 'seed', 1, 0, 1_000_000, 'Repetition seed.')
+        self.publish_rate = ros_util.declare_float(
+            self, 'publish_rate', 100.0, 10.0, 1000.0, 'Pose/twist/pen publish rate (Hz).')
+        sim_rate = ros_util.declare_float(
+            self, 'sim_rate', 1000.0, 200.0, 5000.0, 'Stylus integration rate (Hz).')
+        half = [ros_util.declare_float(
+            self, f'box_half_{axis}', float(box.device_max[k]), 0.005, 0.3,
+            f'Half size of the workspace box along {axis} (m), centred on the origin.')
+            for k, axis in enumerate('xyz')]
+        mass = ros_util.declare_float(self, 'mass', 0.05, 0.005, 1.0,
+                                      'Effective stylus mass (kg).')
+        damping = ros_util.declare_float(self, 'damping', 0.3, 0.0, 20.0,
+                                         'Stylus viscous damping (N s/m).')
+        self.force_limit = ros_util.declare_float(
+            self, 'force_limit', OMNI_FORCE_LIMIT, 0.1, 10.0, 'Device force saturation (N).')
+        start_at_glyph = ros_util.declare_bool(
+            self, 'start_at_glyph', True,
+            'Rest the stylus above the first stroke of glyph at start-up (else at the origin).')
+        relay_topic = ros_util.declare_str(
+            self, 'relay_topic', '/phantom/pose', 'Real driver pose topic (hand=relay).')
+        self.add_on_set_parameters_callback(self._check_parameters)
+
+        self.box_max = np.array(half)
+        self.sim = StylusSim(mass=mass, damping=damping, dt=1.0 / sim_rate,
+                             box_min=-self.box_max, box_max=self.box_max,
+                             force_limit=self.force_limit)
+        if start_at_glyph and self.hand_kind in ('expert', 'novice'):
+            self.sim.reset(expert_trajectory(self.glyph, self.seed, rate_hz=100.0).pos[0])
+        self.hand: ImpedanceHand | None = None
+        self.hand_t0 = 0.0
+        self.state = ''
+        self.force = np.zeros(3)
+        self.force_stamp = None
+        self.last_wall = time.monotonic()
+        self.relay_last: tuple[float, np.ndarray] | None = None
+
+        self.pose_pub = self.create_publisher(PoseStamped, '/omni/pose', ros_util.STREAM_QOS)
+        self.twist_pub = self.create_publisher(TwistStamped, '/omni/twist', ros_util.STREAM_QOS)
+        self.pen_pub = self.create_publisher(Bool, '/omni/pen_down', ros_util.STREAM_QOS)
+        self.state_pub = self.create_publisher(String, '/omni/state', ros_util.LATCHED_QOS)
+        self.create_subscription(WrenchStamped, '/omni/force', self._on_force,
+                                 ros_util.STREAM_QOS)
+        self.create_service(Trigger, '~/start', self._on_start)
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        if self.hand_kind == 'relay':
+            self.create_subscription(PoseStamped, relay_topic, self._on_relay,
+                                     ros_util.STREAM_QOS)
+        else:
+            self.create_timer(1.0 / self.publish_rate, self._on_tick)
+        self._set_state('idle')
+        self.get_logger().info(
+            f'hand={self.hand_kind} glyph={self.glyph!r} seed={self.seed} '
+            f'{self.publish_rate:.0f} Hz publish, {sim_rate:.0f} Hz integration'
+            + (f', relaying {relay_topic}' if self.hand_kind == 'relay' else ''))
+
+    # parameters and state ------------------------------------------------------------
+    def _check_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        for param in params:
+            if param.name == 'glyph':
+                try:
+                    check_text(param.value)
+                except ValueError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
+            if param.name in ('hand', 'box_half_x', 'box_half_y', 'box_half_z', 'mass',
+                              'damping', 'sim_rate', 'publish_rate', 'relay_topic'):
+                return SetParametersResult(
+                    successful=False, reason=f'{param.name} is fixed at start-up')
+        return SetParametersResult(successful=True)
+
+    def _set_state(self, state: str, **extra: object) -> None:
+        if state != self.state:
+            self.state = state
+            self.state_pub.publish(json_msg({'state': state, 'hand': self.hand_kind,
+                                             'glyph': self.glyph, 'seed': self.seed, **extra}))
+
+    # services ------------------------------------------------------------------------
+    def _on_start(self, request, response):
+        if self.hand_kind not in ('expert', 'novice'):
+            response.success = False
+            response.message = f'hand is {self.hand_kind!r}: only expert or novice can write'
+            return response
+        if self.state == 'writing':
+            response.success = False
+            response.message = 'already writing; call ~/stop first'
+            return response
+        glyph = str(self.get_parameter('glyph').value)
+        seed = int(self.get_parameter('seed').value)
+        try:
+            kind = ExpertHand if self.hand_kind == 'expert' else NoviceHand
+            hand = kind(glyph, seed, start=self.sim.pos.copy())
+        except ValueError as error:
+            response.success = False
+            response.message = str(error)
+            return response
+        self.glyph, self.seed = glyph, seed
+        self.hand, self.hand_t0 = hand, self.sim.t
+        self._set_state('writing', duration=round(hand.duration, 3))
+        response.success = True
+        response.message = json.dumps({'hand': self.hand_kind, 'glyph': glyph, 'seed': seed,
+                                       'duration': round(hand.duration, 3)})
+        return response
+
+    def _on_stop(self, request, response):
+        was = self.state
+        self.hand = None
+        self._set_state('idle')
+        response.success = True
+        response.message = json.dumps({'stopped': was})
+        return response
+
+    # device force ----------------------------------------------------------------------
+    def _on_force(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force
+        values = (f.x, f.y, f.z)
+        if not ros_util.all_finite(values):
+            self.get_logger().warning('dropping /omni/force with NaN or inf',
+                                      throttle_duration_sec=1.0)
+            return
+        self.force = np.array(values)
+        self.force_stamp = msg.header.stamp
+
+    def _device_force(self) -> np.ndarray:
+        if self.force_stamp is None or ros_util.is_stale(self, self.force_stamp):
+            return np.zeros(3)
+        return self.force
+
+    # simulation --------------------------------------------------------------------------
+    def _on_tick(self) -> None:
+        now_wall = time.monotonic()
+        steps = int(round((now_wall - self.last_wall) / self.sim.dt))
+        if steps <= 0:
+            return
+        self.last_wall += steps * self.sim.dt
+        if steps > MAX_SUBSTEPS:
+            steps, self.last_wall = MAX_SUBSTEPS, now_wall
+        device = self._device_force()
+        hand = self.hand
+        zero = np.zeros(3)
+        for _ in range(steps):
+            f_hand = zero if hand is None else hand.force(self.sim.t - self.hand_t0,
+                                                          self.sim.pos, self.sim.vel)
+            self.sim.step(f_hand, device)
+        if hand is not None and self.state == 'writing' and \
+                self.sim.t - self.hand_t0 >= hand.duration:
+            self._set_state('done', duration=round(hand.duration, 3))
+        self._publish(self.sim.pos, self.sim.vel)
+
+    def _publish(self, pos: np.ndarray, vel: np.ndarray) -> None:
+        stamp = self.get_clock().now().to_msg()
+        self.pose_pub.publish(pose_msg(stamp, FRAME, pos))
+        self.twist_pub.publish(twist_msg(stamp, FRAME, vel))
+        self.pen_pub.publish(Bool(data=bool(pos[2] <= PEN_DOWN_Z)))
+
+    # relay of a real device ----------------------------------------------------------------
+    def _on_relay(self, msg: PoseStamped) -> None:
+        pos = position_of(msg)
+        if not np.all(np.isfinite(pos)):
+            self.get_logger().warning('dropping relayed pose with NaN or inf',
+                                      throttle_duration_sec=1.0)
+            return
+        if np.any(np.abs(pos) > self.box_max):
+            self.get_logger().warning(
+                f'relayed pose {np.round(pos, 4).tolist()} outside the workspace box; clamped',
+                throttle_duration_sec=1.0)
+            pos = np.clip(pos, -self.box_max, self.box_max)
+        stamp = msg.header.stamp
+        t = stamp.sec + stamp.nanosec * 1e-9
+        if t == 0.0:
+            t = time.monotonic()
+        vel = np.zeros(3)
+        if self.relay_last is not None and t - self.relay_last[0] > 1e-6:
+            dt = t - self.relay_last[0]
+            vel = (pos - self.relay_last[1]) / dt if dt < 0.5 else vel
+        self.relay_last = (t, pos)
+        self._publish(pos, vel)
+
+
+def main(args=None) -> int:
+    """Console script ``omni_device_node``."""
+    return ros_util.run_node(OmniDeviceNode, args)

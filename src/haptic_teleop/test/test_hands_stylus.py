@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+
+from haptic_teleop.hands import ExpertHand, ImpedanceHand, NoviceHand, min_jerk_transfer
+from haptic_teleop.stylus import OMNI_FORCE_LIMIT, StylusSim, saturate
+
+from .lcss_check import score
+
+
+def write(hand: ImpedanceHand, push=None):
+    sim = StylusSim(start=hand.template.pos[0])
+    return sim.simulate(hand.force, hand.duration + 0.2, push)
+
+
+def test_saturation_keeps_direction() -> None:
+    np.testing.assert_allclose(saturate([6.0, 8.0, 0.0], 3.3), [1.98, 2.64, 0.0])
+    np.testing.assert_allclose(saturate([1.0, 0.0, 0.0], 3.3), [1.0, 0.0, 0.0])
+
+
+def test_device_force_is_saturated_hand_force_is_not() -> None:
+    sim = StylusSim(mass=0.05, damping=0.0)
+    sim.step(np.zeros(3), np.array([10.0, 0.0, 0.0]))
+    assert sim.vel[0] == pytest.approx(OMNI_FORCE_LIMIT / 0.05 * 1e-3)
+    sim = StylusSim(mass=0.05, damping=0.0)
+    sim.step(np.array([10.0, 0.0, 0.0]), np.zeros(3))
+    assert sim.vel[0] == pytest.approx(10.0 / 0.05 * 1e-3)
+
+
+def test_damping_decay_and_box_walls() -> None:
+    sim = StylusSim(mass=0.05, damping=0.3)
+    sim.reset(np.zeros(3), np.array([0.01, 0.0, 0.0]))
+    sim.simulate(lambda t, p, v: np.zeros(3), 0.1)
+    assert sim.vel[0] == pytest.approx(0.01 * np.exp(-0.3 / 0.05 * 0.1), rel=0.01)
+    sim.simulate(lambda t, p, v: np.array([0.0, 2.0, -2.0]), 0.5)
+    np.testing.assert_allclose(sim.pos[1:], [0.060, -0.035])
+    np.testing.assert_allclose(sim.vel[1:], [0.0, 0.0])
+    with pytest.raises(ValueError):
+        StylusSim(mass=0.0)
+
+
+@pytest.mark.parametrize('text', ['3', 'b', 'ML'])
+def test_expert_stylus_reproduces_expert_plan(text: str) -> None:
+    hand = ExpertHand(text, seed=1)
+    traj = write(hand)
+    n = len(hand.template)
+    err = np.linalg.norm(traj.pos[:n] - hand.template.pos, axis=1)
+    assert err.max() < 0.0003
+    forces = [np.linalg.norm(hand.force(t, p, v)) for t, p, v in
+              zip(traj.t[:n:20], traj.pos[:n:20], traj.vel[:n:20])]
+    assert max(forces) < 1.0  # a light grip
+
+
+def test_unguided_novice_is_a_plausible_beginner() -> None:
+    scores = []
+    for text in ('3', 'b', 'ML'):
+        expert = write(ExpertHand(text, seed=1))
+        scores += [score(expert, write(NoviceHand(text, seed))) for seed in range(3)]
+        assert score(expert, write(ExpertHand(text, seed=2))) > 0.9
+    assert 0.40 <= float(np.mean(scores)) <= 0.70, scores
+    assert min(scores) > 0.2
+
+
+def test_guidance_force_bends_novice_much_more_than_expert() -> None:
+    def push(t, p, v):
+        return np.array([1.0, 0.0, 0.0])
+
+    shifts = {}
+    for name, hand in (('novice', NoviceHand('3', 0)), ('expert', ExpertHand('3', 1))):
+        free = write(hand)
+        pushed = write(hand, push)
+        shifts[name] = float(np.median(pushed.pos[:, 0] - free.pos[:, 0]))
+    assert shifts['novice'] == pytest.approx(1.0 / 80.0, rel=0.15)
+    assert shifts['expert'] == pytest.approx(1.0 / 600.0, rel=0.15)
+
+
+def test_reach_is_prefixed_when_starting_elsewhere() -> None:
+    start = np.array([0.03, -0.04, 0.02])
+    hand = ExpertHand('3', 1, start=start)
+    plain = ExpertHand('3', 1)
+    np.testing.assert_allclose(hand.template.pos[0], start)
+    assert hand.duration > plain.duration + 0.3
+    reach = min_jerk_transfer(np.zeros(3), np.ones(3) * 0.01, 0.5)
+    assert np.abs(reach.vel[[0, -1]]).max() < 1e-3
+    assert reach.vel[len(reach) // 2, 0] == pytest.approx(1.875 * 0.01 / 0.5, rel=0.01)

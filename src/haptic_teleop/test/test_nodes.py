@@ -1,0 +1,313 @@
+"""Real node processes over DDS (ros_graph fixture)."""
+
+import json
+import math
+from pathlib import Path
+import time
+
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def xyz(msg) -> np.ndarray:
+    p = msg.pose.position
+    return np.array([p.x, p.y, p.z])
+
+
+def stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def now_stamp(node):
+    return node.get_clock().now().to_msg()
+
+
+@pytest.mark.ros
+def test_device_writes_a_glyph_at_100_hz(ros_graph) -> None:
+    ros_graph.start('omni_device_node', {'hand': 'expert', 'glyph': 'L', 'seed': 2})
+    ros_graph.wait_for_topic('/omni/pose')
+    states = ros_graph.subscribe('/omni/state', String, LATCHED)
+    poses = ros_graph.collect('/omni/pose', PoseStamped, 100)
+    ros_graph.wait_until(lambda: states, 10, 'latched idle state')
+    assert json.loads(states[-1].data)['state'] == 'idle'
+    # at rest above the first stroke of 'L' (top of the stem), 12 mm up
+    rest = xyz(poses[-1])
+    assert rest[2] == pytest.approx(0.012, abs=0.001)
+    assert rest[1] > 0.015
+    intervals = np.diff([stamp_s(m) for m in poses[-80:]])
+    assert np.median(intervals) == pytest.approx(0.010, abs=0.002)
+
+    pens = ros_graph.subscribe('/omni/pen_down', Bool)
+    reply = ros_graph.call('/omni_device/start', Trigger)
+    assert reply.success, reply.message
+    duration = json.loads(reply.message)['duration']
+    assert 2.0 < duration < 6.0
+    ros_graph.wait_until(lambda: json.loads(states[-1].data)['state'] == 'writing', 5, 'writing')
+    again = ros_graph.call('/omni_device/start', Trigger)
+    assert not again.success and 'already writing' in again.message
+    ros_graph.wait_until(lambda: json.loads(states[-1].data)['state'] == 'done',
+                         duration + 10, 'done')
+    written = [xyz(m) for m in poses[100:]]
+    xs = np.array(written)
+    assert np.ptp(xs[:, 1]) > 0.035 and np.ptp(xs[:, 0]) > 0.02  # stem and baseline of 'L'
+    assert any(p.data for p in pens) and not pens[0].data
+    stop = ros_graph.call('/omni_device/stop', Trigger)
+    assert stop.success and json.loads(stop.message)['stopped'] == 'done'
+
+
+@pytest.mark.ros
+def test_device_force_nan_and_stale_handling(ros_graph) -> None:
+    proc = ros_graph.start('omni_device_node', {'hand': 'none', 'start_at_glyph': False})
+    ros_graph.wait_for_topic('/omni/pose')
+    node = ros_graph.node
+    pub = node.create_publisher(WrenchStamped, '/omni/force', 10)
+    poses = ros_graph.subscribe('/omni/pose', PoseStamped)
+    ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 10, 'force subscriber')
+
+    def send(fx: float, stamp=None) -> None:
+        msg = WrenchStamped()
+        msg.header.stamp = stamp or now_stamp(node)
+        msg.wrench.force.x = fx
+        pub.publish(msg)
+
+    for _ in range(10):
+        send(math.nan)
+        time.sleep(0.02)
+    old = now_stamp(node)
+    old.sec -= 1
+    for _ in range(10):
+        send(1.0, old)  # stale by 1 s: ignored
+        time.sleep(0.02)
+    ros_graph.wait_until(lambda: len(poses) > 30, 10, 'poses')
+    assert np.abs(xyz(poses[-1])).max() < 1e-6  # nothing moved the stylus
+    assert 'NaN' in proc.log()
+    start_reply = ros_graph.call('/omni_device/start', Trigger)
+    assert not start_reply.success and 'none' in start_reply.message
+    deadline = time.monotonic() + 0.3
+    while time.monotonic() < deadline:
+        send(0.5)
+        time.sleep(0.01)
+    time.sleep(0.1)
+    x = xyz(poses[-1])[0]
+    assert x > 0.005  # 0.5 N on 0.05 kg with 0.3 N s/m damping for 0.3 s: about 12 mm
+    assert proc.alive()
+
+
+@pytest.mark.ros
+def test_device_rejects_unknown_glyph_parameter_and_keeps_running(ros_graph) -> None:
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    proc = ros_graph.start('omni_device_node', {'hand': 'expert', 'glyph': 'b'})
+    request = SetParameters.Request()
+    request.parameters = [Parameter(name='glyph', value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value='b#'))]
+    reply = ros_graph.call('/omni_device/set_parameters', SetParameters, request)
+    assert not reply.results[0].successful
+    assert "unknown glyph(s) ['#']" in reply.results[0].reason
+    assert proc.alive()
+    bad = ros_graph.start('omni_device_node', {'glyph': 'é'}, name='bad_device')
+    bad.popen.wait(30)
+    assert bad.popen.returncode == 2 and 'unknown glyph' in bad.log()
+
+
+@pytest.mark.ros
+def test_mapper_commands_toward_mapped_target(ros_graph) -> None:
+    proc = ros_graph.start('workspace_mapper_node', {'kp': 10.0, 'lead_s': 0.0})
+    node = ros_graph.node
+    device = node.create_publisher(PoseStamped, '/omni/pose', 10)
+    twist = node.create_publisher(TwistStamped, '/omni/twist', 10)
+    ee = node.create_publisher(PoseStamped, '/arm/ee_pose', 10)
+    cmds = ros_graph.subscribe('/arm/cmd_vel', TwistStamped)
+    ros_graph.wait_until(lambda: device.get_subscription_count() > 0
+                         and ee.get_subscription_count() > 0, 15, 'mapper subscriptions')
+
+    def pose(x, y, z):
+        msg = PoseStamped()
+        msg.header.stamp = now_stamp(node)
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
+        return msg
+
+    for _ in range(20):
+        ee.publish(pose(0.30, 0.0, 0.011))
+        t = TwistStamped()
+        t.header.stamp = now_stamp(node)
+        t.twist.linear.x = 0.02
+        twist.publish(t)
+        device.publish(pose(0.01, 0.02, 0.0))  # maps to (0.31, 0.02, 0.001)
+        time.sleep(0.01)
+    ros_graph.wait_until(lambda: len(cmds) >= 10, 10, 'commands')
+    v = cmds[-1].twist.linear
+    # feed-forward 0.02 in x plus kp * (target - ee) = 10 * (0.01, 0.02, -0.01)
+    np.testing.assert_allclose([v.x, v.y, v.z], [0.12, 0.2, -0.1], atol=1e-6)
+    assert cmds[-1].header.frame_id == 'arm_base'
+    count = len(cmds)
+    stale = pose(0.0, 0.0, 0.0)
+    stale.header.stamp.sec -= 1
+    bad = pose(math.nan, 0.0, 0.0)
+    for _ in range(10):
+        device.publish(stale)
+        device.publish(bad)
+        time.sleep(0.01)
+    time.sleep(0.3)
+    assert len(cmds) == count  # stale and NaN poses produce no command
+    assert 'NaN' in proc.log() and proc.alive()
+
+
+def mcap_messages(bag: Path) -> list:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    out = []
+    for path in sorted(bag.glob('*.mcap')):
+        with open(path, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            out += [(channel.topic, message.log_time, msg)
+                    for _, channel, message, msg in reader.iter_decoded_messages()]
+    return out
+
+
+@pytest.mark.ros
+def test_recorder_and_player_round_trip(ros_graph, tmp_path: Path) -> None:
+    root = tmp_path / 'data'
+    ros_graph.start('bag_recorder_node', {
+        'topics': ['/test/pose', '/test/flag'], 'data_root': str(root), 'bag_path': 'rt',
+        'segment_s': 0.5})
+    node = ros_graph.node
+    pub = node.create_publisher(PoseStamped, '/test/pose', 10)
+    flag = node.create_publisher(Bool, '/test/flag', 10)
+    ros_graph.wait_until(lambda: pub.get_subscription_count() > 0
+                         and flag.get_subscription_count() > 0, 15, 'recorder subscriptions')
+    reply = ros_graph.call('/bag_recorder/start', Trigger)
+    assert reply.success, reply.message
+    for k in range(60):
+        msg = PoseStamped()
+        msg.header.stamp = now_stamp(node)
+        msg.pose.position.x = k * 0.001
+        pub.publish(msg)
+        flag.publish(Bool(data=k % 2 == 0))
+        time.sleep(0.02)
+    time.sleep(0.2)
+    reply = ros_graph.call('/bag_recorder/stop', Trigger)
+    assert reply.success, reply.message
+    assert json.loads(reply.message)['per_topic'] == {'/test/pose': 60, '/test/flag': 60}
+    again = ros_graph.call('/bag_recorder/start', Trigger)
+    assert not again.success and 'exists already' in again.message
+
+    decoded = mcap_messages(root / 'rt')
+    poses = [m for topic, _, m in decoded if topic == '/test/pose']
+    assert [round(p.pose.position.x, 6) for p in poses] == [round(k * 0.001, 6)
+                                                             for k in range(60)]
+    log_times = np.array([t for topic, t, _ in decoded if topic == '/test/pose'])
+    assert np.all(np.diff(log_times) > 0)
+
+    ros_graph.start('bag_player_node', {'data_root': str(root), 'bag_path': 'rt',
+                                        'remap': ['/test/pose:=/replay/pose'],
+                                        'topics': ['/test/pose']})
+    replayed = ros_graph.subscribe('/replay/pose', PoseStamped)
+    states = ros_graph.subscribe('/bag_player/state', String, LATCHED)
+    reply = ros_graph.call('/bag_player/play', Trigger)
+    assert reply.success, reply.message
+    assert json.loads(reply.message)['messages'] == 60
+    ros_graph.wait_until(lambda: json.loads(states[-1].data)['state'] == 'done'
+                         if states else False, 20, 'playback done')
+    time.sleep(0.2)
+    assert [round(p.pose.position.x, 6) for p in replayed] == [round(k * 0.001, 6)
+                                                               for k in range(60)]
+    now = node.get_clock().now().nanoseconds * 1e-9
+    assert now - stamp_s(replayed[-1]) < 2.0  # restamped to the time of replay
+    recorded_span = (log_times[-1] - log_times[0]) * 1e-9
+    assert stamp_s(replayed[-1]) - stamp_s(replayed[0]) == pytest.approx(recorded_span, abs=0.15)
+
+
+@pytest.mark.ros
+def test_player_and_recorder_refuse_bad_paths(ros_graph, tmp_path: Path) -> None:
+    from haptic_teleop.demo_import import import_demo
+
+    root = tmp_path / 'data'
+    corrupt = root / 'corrupt'
+    corrupt.mkdir(parents=True)
+    (corrupt / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+    (corrupt / 'corrupt_0.mcap').write_bytes(b'\x89MCAP0\r\ngarbage')
+    source = tmp_path / 'line.csv'
+    source.write_text('t,x,y\n0,0,0\n0.5,0.01,0\n')
+    import_demo(source, root / 'good')
+    player = ros_graph.start('bag_player_node', {'data_root': str(root), 'bag_path': 'corrupt',
+                                                 'topics': ['/omni/pose']})
+    reply = ros_graph.call('/bag_player/play', Trigger)
+    assert not reply.success and 'not a readable rosbag2 bag' in reply.message
+    recorder = ros_graph.start('bag_recorder_node', {'data_root': str(root),
+                                                     'bag_path': '../escape'})
+    reply = ros_graph.call('/bag_recorder/start', Trigger)
+    assert not reply.success and 'outside the data root' in reply.message
+    assert player.alive() and recorder.alive()
+    ros_graph.start('bag_player_node', {'data_root': str(root), 'bag_path': 'good',
+                                        'topics': ['/nope']}, remap={'__node': 'filtered'})
+    reply = ros_graph.call('/filtered/play', Trigger)
+    assert not reply.success and "no topic(s) ['/nope']" in reply.message
+
+
+@pytest.mark.ros
+def test_killed_recorder_leaves_a_readable_bag(ros_graph, tmp_path: Path) -> None:
+    root = tmp_path / 'data'
+    recorder = ros_graph.start('bag_recorder_node', {
+        'topics': ['/test/pose'], 'data_root': str(root), 'bag_path': 'killed',
+        'segment_s': 0.5})
+    node = ros_graph.node
+    pub = node.create_publisher(PoseStamped, '/test/pose', 10)
+    ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 15, 'recorder subscription')
+    assert ros_graph.call('/bag_recorder/start', Trigger).success
+    for k in range(100):
+        msg = PoseStamped()
+        msg.header.stamp = now_stamp(node)
+        msg.pose.position.y = float(k)
+        pub.publish(msg)
+        time.sleep(0.02)
+    recorder.kill()
+    values = [m.pose.position.y for topic, _, m in mcap_messages(root / 'killed')]
+    # every finished 0.5 s segment survives: all but the last (unfinished) one
+    assert 60 <= len(values) < 100
+    assert values == [float(k) for k in range(len(values))]
+
+
+@pytest.mark.ros
+def test_relay_republishes_a_real_driver_pose(ros_graph) -> None:
+    proc = ros_graph.start('omni_device_node', {'hand': 'relay'})
+    node = ros_graph.node
+    driver = node.create_publisher(PoseStamped, '/phantom/pose', 10)
+    poses = ros_graph.subscribe('/omni/pose', PoseStamped)
+    twists = ros_graph.subscribe('/omni/twist', TwistStamped)
+    ros_graph.wait_until(lambda: driver.get_subscription_count() > 0, 15, 'relay subscription')
+    ros_graph.wait_for_topic('/omni/pose')
+    time.sleep(0.5)  # let our subscription match the relay's publisher
+    t0 = node.get_clock().now().nanoseconds
+    for k in range(20):
+        msg = PoseStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t0 + k * 10_000_000, 10**9)
+        msg.header.frame_id = 'phantom'
+        msg.pose.position.x = 0.001 * k  # 0.1 m/s
+        driver.publish(msg)
+        time.sleep(0.01)
+    bad = PoseStamped()
+    bad.pose.position.x = math.nan
+    driver.publish(bad)
+    far = PoseStamped()
+    far.header.stamp = now_stamp(node)
+    far.pose.position.y = 0.5
+    driver.publish(far)
+    ros_graph.wait_until(lambda: len(poses) >= 21, 10, 'relayed poses')
+    time.sleep(0.2)
+    assert len(poses) == 21  # the NaN pose was dropped
+    assert poses[10].header.frame_id == 'omni'
+    assert poses[10].pose.position.x == pytest.approx(0.010)
+    assert twists[10].twist.linear.x == pytest.approx(0.1, rel=1e-6)
+    assert poses[-1].pose.position.y == pytest.approx(0.060)  # clamped to the box
+    log = proc.log()
+    assert 'NaN' in log and 'outside the workspace box' in log
