@@ -53,6 +53,7 @@ def _write_text_atomically(path: Path, text: str) -> None:
             stream.write(text)
             stream.flush()
             os.fsync(stream.fileno())
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -229,6 +230,8 @@ def read_records(path: str | os.PathLike, topics: Iterable[str] | None = None) -
     try:
         wanted = None if topics is None else set(topics)
         connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        if not connections:
+            return  # rosbags reads every connection when given none: nothing was asked for
         try:
             for connection, t_ns, data in reader.messages(connections=connections):
                 yield Record(connection.topic, connection.msgtype, int(t_ns), bytes(data))

@@ -145,7 +145,10 @@ def run_node(
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            # Bounded waits return to the interpreter, so SIGINT is seen even by a node
+            # that has no timer.
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:

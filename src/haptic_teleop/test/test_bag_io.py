@@ -111,3 +111,10 @@ def test_missing_topic_empty_and_corrupt_bags_are_clear_errors(tmp_path: Path) -
         bag_io.read_trajectory(corrupt)
     with pytest.raises(BagError, match='unknown message type'):
         BagWriter(tmp_path / 'bad').add_topic('/x', 'not_a/msg/Type')
+
+
+def test_reading_an_absent_topic_yields_nothing(tmp_path: Path) -> None:
+    path = bag_io.write_bag(tmp_path / 'demo', circle_records(0.2))
+    assert list(bag_io.read_records(path, ['/missing'])) == []
+    assert len(list(bag_io.read_records(path, ['/arm/ee_pose']))) == 20
+    assert (path / 'metadata.yaml').stat().st_mode & 0o777 == 0o644
