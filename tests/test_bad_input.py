@@ -287,10 +287,6 @@ REFUSE_AT_RUNTIME = [
                      'choices at runtime (no on_set_parameters check); the next ~/train then '
                      'fails instead of the set being refused')), id='learner-choices'),
     pytest.param('arm_sim_node', 'arm_sim', {'rate': 200.0, 'max_speed': 0.5},
-                 marks=pytest.mark.xfail(strict=True, reason=(
-                     'defect: arm_sim accepts in-range runtime changes of its start-up-only '
-                     'parameters (rate, max_speed, ...) and ignores them: no '
-                     'add_on_set_parameters_callback in arm_sim/arm_sim_node.py')),
                  id='arm-start-up-only'),
 ]
 
@@ -385,9 +381,6 @@ def test_paths_outside_the_data_roots_are_refused(ros_graph, skill_store, tmp_pa
     assert result.returncode == 2 and 'outside the data root' in result.stderr
 
 
-@pytest.mark.xfail(strict=True, reason='defect: workspace_mapper_node opens workspace_config '
-                   'as given (haptic_teleop/workspace_mapper_node.py, Path(config)), no '
-                   'config root and no resolve_inside')
 def test_mapper_confines_its_workspace_config(tmp_path):
     outside = tmp_path / 'elsewhere.yaml'
     outside.write_text(json.dumps({'scale': [1.0, 1.0, 1.0], 'offset': [0.3, 0.0, 0.001]}))

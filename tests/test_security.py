@@ -116,10 +116,7 @@ def test_the_scanner_catches_each_unsafe_construct(tmp_path):
 
 
 #: Known violations (reported to the lead); strict xfail, so a fix must remove the entry.
-KNOWN_UNSAFE = {
-    'arm_sim/test/test_arm_sim_node.py': 'np.load(info["path"]) at line 139 without '
-                                          'allow_pickle=False',
-}
+KNOWN_UNSAFE: dict[str, str] = {}
 
 
 @pytest.mark.parametrize('path', MODULES, ids=lambda p: str(p.relative_to(SRC)))
@@ -155,13 +152,7 @@ def _uses_resolve_inside(tree: ast.Module) -> bool:
 NODE_MODULES = sorted(p for p in MODULES
                       if p.name.endswith('_node.py') and p.parent.name != 'test')
 #: Node modules known not to confine their path parameters (defects reported to the lead).
-UNCONFINED = {
-    'workspace_mapper_node.py': 'workspace_config is opened as given (Path(config)); any file '
-                                'on the machine is read. Fix: resolve_inside(config, '
-                                'config_root) as guidance_node does.',
-    'arm_sim_node.py': 'ink_path is confined by its own twin arm_sim.ink_io.resolve_under '
-                       'instead of the shared haptic_teleop.paths.resolve_inside.',
-}
+UNCONFINED: dict[str, str] = {}
 
 
 def test_every_node_with_path_parameters_is_found():

@@ -31,9 +31,10 @@ from arm_sim.arm_model import (
     WritingArmSim,
     default_urdf_path,
 )
-from arm_sim.ink_io import resolve_under, save_npy_atomic
+from arm_sim.ink_io import save_npy_atomic
 from arm_sim.pacing import RealTimePacer
 from haptic_teleop import ros_util
+from haptic_teleop.paths import resolve_inside
 
 FRAME = 'arm_base'
 #: A tick may catch up at most this much lost wall time (s); beyond that time is dropped.
@@ -78,6 +79,9 @@ class ArmSimNode(Node):
                         f'at {HOME_TIP} in arm_base.'))
         if self.reject_speed < self.max_speed:
             raise ValueError('reject_speed must be >= max_speed')
+        ros_util.freeze_parameters(self, (
+            'rate', 'gui', 'max_speed', 'reject_speed', 'dls_damping', 'stale_timeout',
+            'contact_tolerance', 'ink_rate', 'home_joint_positions'))
         self.period = 1.0 / self.rate
         self.sim = WritingArmSim(gui=gui, max_speed=self.max_speed, dls_damping=damping,
                                  home=self._home(), contact_tolerance=tolerance)
@@ -237,7 +241,9 @@ class ArmSimNode(Node):
     def _on_save_ink(self, request: Trigger.Request, response: Trigger.Response):
         root = self.get_parameter('data_root').value
         try:
-            path = resolve_under(root, self.get_parameter('ink_path').value)
+            path = resolve_inside(self.get_parameter('ink_path').value, root)
+            if path.suffix != '.npy':
+                raise ValueError(f'{path.name}: ink files end in .npy')
             ink = self.sim.ink
             save_npy_atomic(path, ink)
         except (ValueError, OSError) as error:

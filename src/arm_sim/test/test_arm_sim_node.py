@@ -136,7 +136,7 @@ def test_pen_down_inks_save_ink_and_reset(ros_graph, arm, tmp_path) -> None:
     saved = ros_graph.call('/arm_sim/save_ink', Trigger)
     assert saved.success, saved.message
     info = json.loads(saved.message)
-    points = np.load(info['path'])
+    points = np.load(info['path'], allow_pickle=False)
     assert info['path'] == str(tmp_path / 'data' / 'trials' / 'stroke.npy')
     assert points.shape == (info['points'], 3) and info['points'] > 40
     assert np.allclose(points[:, 2], PAPER_TOP_Z)

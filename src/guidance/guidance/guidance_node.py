@@ -58,6 +58,8 @@ _FLOAT_PARAMS = {
     'marker_rate': (10.0, 0.0, 30.0, 'Rate of /guidance/markers (Hz); 0 = off.'),
     'servo_spin': (0.0, 0.0, 0.0005, 'Busy-wait before each servo deadline (s).'),
 }
+#: Longest time step a late servo tick may advance the ramps and filters by (s).
+_MAX_TICK_GAP_S = 0.005
 #: Parameters that may change while the node runs (the servo rates may not).
 _LIVE = {'mode', 'passivity', *(set(_FLOAT_PARAMS) - {'servo_rate', 'publish_rate',
                                                     'marker_rate', 'servo_spin'})}
@@ -113,6 +115,7 @@ class GuidanceNode(Node):
         servo_rate = values['servo_rate']
         self._decimation = max(1, round(servo_rate / values['publish_rate']))
         self._dt = 1.0 / servo_rate
+        self._last_tick_time = time.time()
         self._tick = 0
         # A 1 kHz thread beside the executor: hand the GIL over quickly (default 5 ms).
         sys.setswitchinterval(0.0001)
@@ -203,7 +206,12 @@ class GuidanceNode(Node):
 
     # servo -----------------------------------------------------------------------------
     def _servo_tick(self, deadline: float) -> None:
-        force = self.renderer.tick(time.time(), self._dt)
+        # Ramps and filters advance by the time that really passed, so skipped (late) ticks
+        # cannot stretch the 20 ms ramp-out.
+        now = time.time()
+        elapsed = min(max(now - self._last_tick_time, 0.0), _MAX_TICK_GAP_S)
+        self._last_tick_time = now
+        force = self.renderer.tick(now, elapsed if elapsed > 0.0 else self._dt)
         self._tick += 1
         if self._tick % self._decimation == 0:
             self._publish_force(force)

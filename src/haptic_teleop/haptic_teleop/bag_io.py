@@ -21,6 +21,7 @@ from rosbags.rosbag2.enums import StoragePlugin
 from rosbags.typesys import Stores, get_typestore
 import yaml
 
+from haptic_teleop.files import write_text_atomically
 from haptic_teleop.trajectory import Trajectory
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -44,20 +45,6 @@ class Record:
 
 def _metadata_of(bag_dir: Path) -> dict:
     return yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-
-
-def _write_text_atomically(path: Path, text: str) -> None:
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.')
-    try:
-        with os.fdopen(handle, 'w') as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 class BagWriter:
@@ -157,7 +144,7 @@ class BagWriter:
             ],
         )
         text = yaml.safe_dump({'rosbag2_bagfile_information': merged}, sort_keys=False)
-        _write_text_atomically(self.path / 'metadata.yaml', text)
+        write_text_atomically(self.path / 'metadata.yaml', text)
 
     def close(self) -> None:
         """Finish the open segment and write the final metadata (an empty bag stays valid)."""

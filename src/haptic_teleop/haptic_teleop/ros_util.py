@@ -8,12 +8,14 @@ from collections.abc import Callable, Sequence
 import math
 import signal
 import sys
+import traceback
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
     ParameterType,
+    SetParametersResult,
 )
 import rclpy
 from rclpy.duration import Duration
@@ -101,6 +103,20 @@ def declare_str_list(
     return list(node.declare_parameter(name, list(default), descriptor).value)
 
 
+def freeze_parameters(node: Node, names: Sequence[str]) -> None:
+    """Refuse run-time changes of parameters that are read only at start-up."""
+    frozen = frozenset(names)
+
+    def refuse(parameters) -> SetParametersResult:
+        changed = sorted(p.name for p in parameters if p.name in frozen)
+        if changed:
+            return SetParametersResult(
+                successful=False, reason=f'start-up only parameters: {", ".join(changed)}')
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(refuse)
+
+
 def stamp_age_s(node: Node, stamp) -> float:
     """Seconds between a message header stamp and the node clock's now (inf if unset)."""
     if stamp.sec == 0 and stamp.nanosec == 0:
@@ -152,6 +168,7 @@ def run_node(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:
+        traceback.print_exc(file=sys.stderr)
         print(f'[fatal] {type(error).__name__}: {error}', file=sys.stderr, flush=True)
         status = 2
     finally:

@@ -17,9 +17,15 @@ ForceFn = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def saturate(force: np.ndarray, limit: float) -> np.ndarray:
-    """``force`` scaled down (direction kept) so that its norm is at most ``limit``."""
-    force = np.asarray(force, dtype=float)
-    norm = math.sqrt(float(force @ force))
+    """``force`` scaled down (direction kept) so that its norm is at most ``limit``.
+
+    The norm is taken with ``math.hypot``, which does not overflow for huge finite forces;
+    a non-finite force is refused as zero.
+    """
+    force = np.asarray(force, dtype=float).reshape(3)
+    norm = math.hypot(*force.tolist())
+    if not math.isfinite(norm):
+        return np.zeros(3)
     return force * (limit / norm) if norm > limit else force
 
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 import os
 from pathlib import Path
-import tempfile
 
 import numpy as np
+
+from haptic_teleop.files import write_atomically
 
 
 @dataclass(frozen=True)
@@ -97,20 +98,12 @@ class Trajectory:
     def save_npz(self, path: str | os.PathLike) -> Path:
         """Write ``t``, ``xyz`` (and ``vel``, ``pen`` when present) atomically to an .npz."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {'t': self.t, 'xyz': self.pos}
         if self.vel is not None:
             arrays['vel'] = self.vel
         if self.pen is not None:
             arrays['pen'] = self.pen
-        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.npz')
-        try:
-            with os.fdopen(handle, 'wb') as stream:
-                np.savez(stream, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_atomically(path, lambda stream: np.savez(stream, **arrays))
         return path
 
     @classmethod

@@ -11,16 +11,20 @@ a fresh /arm/ee_pose only the feed-forward term is sent. ``enabled: false`` leav
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from haptic_teleop import ros_util
+from haptic_teleop.paths import resolve_inside
 from haptic_teleop.ros_msgs import linear_of, position_of, twist_msg
-from haptic_teleop.workspace import WorkspaceMap, default_map, teleop_command
+from haptic_teleop.workspace import (
+    WorkspaceMap,
+    default_config_path,
+    default_map,
+    teleop_command,
+)
 
 
 class WorkspaceMapperNode(Node):
@@ -28,9 +32,14 @@ class WorkspaceMapperNode(Node):
 
     def __init__(self) -> None:
         super().__init__('workspace_mapper')
-        config = ros_util.declare_str(self, 'workspace_config', '',
-                                      'Workspace map YAML (empty: the shipped one).')
-        self.wmap = WorkspaceMap.from_yaml(Path(config)) if config else default_map()
+        config_root = ros_util.declare_str(
+            self, 'config_root', str(default_config_path().parent),
+            'Directory that workspace_config must lie in.')
+        config = ros_util.declare_str(
+            self, 'workspace_config', '',
+            'Workspace map YAML relative to config_root (empty: the shipped one).')
+        self.wmap = (WorkspaceMap.from_yaml(resolve_inside(config, config_root)) if config
+                     else default_map())
         self.enabled = ros_util.declare_bool(self, 'enabled', True,
                                              'Publish /arm/cmd_vel (false: leave it to others).')
         self.kp = ros_util.declare_float(self, 'kp', 20.0, 0.0, 200.0,

@@ -82,3 +82,10 @@ def test_reach_is_prefixed_when_starting_elsewhere() -> None:
     reach = min_jerk_transfer(np.zeros(3), np.ones(3) * 0.01, 0.5)
     assert np.abs(reach.vel[[0, -1]]).max() < 1e-3
     assert reach.vel[len(reach) // 2, 0] == pytest.approx(1.875 * 0.01 / 0.5, rel=0.01)
+
+
+def test_saturate_keeps_huge_finite_forces_at_the_limit() -> None:
+    force = saturate(np.array([1e200, -1e200, 0.0]), 3.3)
+    assert np.linalg.norm(force) == pytest.approx(3.3)
+    assert force[0] > 0 > force[1]
+    assert np.all(saturate(np.array([np.inf, 0.0, 0.0]), 3.3) == 0.0)
