@@ -282,10 +282,7 @@ def test_out_of_range_parameters_at_runtime_are_refused_and_the_old_value_kept(r
 
 REFUSE_AT_RUNTIME = [
     pytest.param('skill_learner_node', 'skill_learner', {'search': 'bogus', 'kernel': 'poly'},
-                 marks=pytest.mark.xfail(strict=True, reason=(
-                     'defect: skill_learner accepts search/kernel values outside their '
-                     'choices at runtime (no on_set_parameters check); the next ~/train then '
-                     'fails instead of the set being refused')), id='learner-choices'),
+                 id='learner-choices'),
     pytest.param('arm_sim_node', 'arm_sim', {'rate': 200.0, 'max_speed': 0.5},
                  id='arm-start-up-only'),
 ]

@@ -21,6 +21,7 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
@@ -69,7 +70,7 @@ def declare_int(
 def declare_choice(
     node: Node, name: str, default: str, choices: Sequence[str], description: str
 ) -> str:
-    """Declare a string parameter restricted to ``choices`` and return its value."""
+    """Declare a string parameter restricted to ``choices`` (also at run time); return it."""
     descriptor = ParameterDescriptor(
         type=ParameterType.PARAMETER_STRING,
         description=f'{description} One of: {", ".join(choices)}.',
@@ -78,6 +79,16 @@ def declare_choice(
     value = str(node.declare_parameter(name, default, descriptor).value)
     if value not in choices:
         raise ValueError(f'parameter {name!r} must be one of {list(choices)}, got {value!r}')
+
+    def refuse_other_values(parameters) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == name and parameter.value not in choices:
+                return SetParametersResult(
+                    successful=False,
+                    reason=f'{name} must be one of {list(choices)}, got {parameter.value!r}')
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(refuse_other_values)
     return value
 
 
@@ -96,11 +107,21 @@ def declare_bool(node: Node, name: str, default: bool, description: str) -> bool
 def declare_str_list(
     node: Node, name: str, default: Sequence[str], description: str
 ) -> list[str]:
-    """Declare a string-array parameter and return its value."""
+    """Declare a string-array parameter and return its value.
+
+    An empty default is declared with an explicit STRING_ARRAY type (rclpy would infer a
+    byte array from ``[]`` and then refuse strings).
+    """
     descriptor = ParameterDescriptor(
         type=ParameterType.PARAMETER_STRING_ARRAY, description=description
     )
-    return list(node.declare_parameter(name, list(default), descriptor).value)
+    if default:
+        return list(node.declare_parameter(name, list(default), descriptor).value)
+    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value
+    if value is None:
+        node.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [])])
+        value = []
+    return list(value)
 
 
 def freeze_parameters(node: Node, names: Sequence[str]) -> None:

@@ -1,0 +1,43 @@
+"""Parameter helpers: ranges, choices, string lists and start-up-only parameters."""
+
+from collections.abc import Iterator
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from haptic_teleop import ros_util
+
+
+@pytest.fixture
+def node() -> Iterator:
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    created = rclpy.create_node('ros_util_test', context=context)
+    yield created
+    created.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def test_ranges_are_enforced_at_run_time(node) -> None:
+    assert ros_util.declare_float(node, 'k', 2.0, 0.0, 5.0, 'gain') == 2.0
+    assert not node.set_parameters([Parameter('k', value=9.0)])[0].successful
+    assert node.set_parameters([Parameter('k', value=4.0)])[0].successful
+
+
+def test_empty_string_list_accepts_strings_later(node) -> None:
+    assert ros_util.declare_str_list(node, 'bags', [], 'bags') == []
+    assert node.get_parameter('bags').value == []
+    assert node.set_parameters([Parameter('bags', value=['a', 'b'])])[0].successful
+    assert list(node.get_parameter('bags').value) == ['a', 'b']
+
+
+def test_choice_and_frozen_parameters(node) -> None:
+    assert ros_util.declare_choice(node, 'mode', 'a', ['a', 'b'], 'mode') == 'a'
+    assert not node.set_parameters([Parameter('mode', value='c')])[0].successful
+    assert node.set_parameters([Parameter('mode', value='b')])[0].successful
+    ros_util.declare_int(node, 'rate', 100, 1, 1000, 'rate')
+    ros_util.freeze_parameters(node, ['rate'])
+    result = node.set_parameters([Parameter('rate', value=200)])[0]
+    assert not result.successful and 'start-up only' in result.reason
+    assert node.get_parameter('rate').value == 100
