@@ -19,10 +19,14 @@ setup(
     zip_safe=False,
     maintainer='Skill Transfer Maintainers',
     maintainer_email='skill-transfer@example.org',
-    description='LCSS, DTW and Frechet evaluation of written trajectories, and the whole experiment runner.',
+    description=('LCSS, DTW and Frechet evaluation of written trajectories, and the whole '
+                 'experiment runner.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'lcss_evaluator_node = lcss_eval.evaluator_node:main',
+            'lcss_score = lcss_eval.cli:main',
+            'skill_experiment = lcss_eval.experiment:main',
         ],
     },
 )

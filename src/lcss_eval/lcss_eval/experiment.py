@@ -1,0 +1,483 @@
+"""``skill_experiment``: the paper's whole experiment through the real node graph, headless.
+
+Every node runs as its own process in a private ROS domain (:mod:`lcss_eval.graph`). For each
+letter: the shipped expert bags are replayed (bag_player -> /omni/pose -> workspace_mapper ->
+arm_sim) and the arm's motion is recorded by bag_recorder as this run's expert demos; the
+learners are trained on those bags through skill_learner's ~/train (with and without the time
+input); the arm writes the letter with each learner (skill_learner ~/start, recorded); the
+simulated novice (omni_device hand=novice) writes it unguided and guided by the learned skill
+(guidance_node mode=active); lcss_evaluator's ~/evaluate scores every recording against the
+expert. Then out/report.json, out/report.md, out/figures/ and out/trajectories/ are written
+and Tables I-III are printed beside the paper's numbers. Any dead node or failed stage stops
+the run with a non-zero exit and says which stage failed and why.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+import json
+from pathlib import Path
+import shutil
+import sys
+import threading
+import time
+
+import numpy as np
+
+from lcss_eval import report as rep
+from lcss_eval.graph import Graph, GraphError
+from lcss_eval.metrics import trim_rest
+from lcss_eval.trajectory_io import load_trajectory, save_npz
+
+#: The shipped bags of the repository (src/lcss_eval/lcss_eval/ -> repository root).
+REPO_BAGS = Path(__file__).resolve().parents[3] / 'bags'
+#: The shipped expert demos per letter (directory names under bags/).
+DEMOS = {'3': ['expert_3_1'], 'b': ['expert_b_1', 'expert_b_2'],
+         'ML': ['expert_ML_1', 'expert_ML_2']}
+#: What bag_recorder records in every bag of a run (its topic set is fixed at start-up).
+RECORD_TOPICS = ['/arm/ee_pose', '/arm/ee_twist', '/arm/pen_contact', '/arm/cmd_vel',
+                 '/omni/pose', '/omni/twist', '/omni/pen_down', '/omni/force', '/skill/target']
+SCORE_KEYS = ('lcss_5', 'lcss_2_5', 'dtw', 'frechet', 'endpoint_error_m')
+#: /skill/state values after which a started skill has ended.
+SKILL_ENDED = {'finished', 'idle', 'error'}
+NOVICE_SEED = 1
+#: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
+RECORD_LEAD_S = 0.5
+#: Attempts of a skill run that the learner aborts because the arm status went stale.
+SKILL_ATTEMPTS = 3
+#: A recorded 100 Hz stream below this mean rate lost messages: the stage fails.
+MIN_RATE_HZ = 50.0
+NOTES = [
+    "The expert of each letter is this run's recording of the arm (/arm/ee_pose) while the "
+    "shipped demo's /omni/pose and /omni/twist were replayed through workspace_mapper; "
+    'letters with two demos train on both and are scored against the first.',
+    'Novice trajectories are /omni/pose mapped into the arm frame with the workspace map.',
+    "raw data (Table I) = the demos' arm status as the learners read it: t, position and "
+    'velocity as 7 float64 per /arm/ee_pose sample.',
+]
+NODES = ['arm_sim_node', 'workspace_mapper_node', 'bag_recorder_node', 'bag_player_node',
+         'skill_learner_node', 'lcss_evaluator_node', 'omni_device_node', 'guidance_node']
+#: Positioning the arm at a start point before a replay or a skill: gain (1/s), speed cap.
+MOVE_GAIN, MOVE_SPEED, MOVE_TOL = 4.0, 0.08, 0.001
+
+
+class StageError(RuntimeError):
+    """A stage of the experiment failed."""
+
+
+class SkillLost(GraphError):
+    """The learner stopped streaming a skill because the arm status went stale."""
+
+
+@dataclass
+class Progress:
+    """Stage lines with the elapsed time since the start of the run."""
+
+    start: float = field(default_factory=time.monotonic)
+    stage: str = 'start-up'
+
+    def say(self, text: str) -> None:
+        """Print one progress line."""
+        print(f'[{time.monotonic() - self.start:7.1f} s] {text}', flush=True)
+
+    @contextmanager
+    def __call__(self, name: str) -> Iterator[None]:
+        """Run one named stage; any error becomes a StageError naming it."""
+        self.stage = name
+        began = time.monotonic()
+        self.say(f'{name} ...')
+        try:
+            yield
+        except StageError:
+            raise
+        except Exception as error:
+            raise StageError(f'stage "{name}" failed: {type(error).__name__}: {error}') from error
+        self.say(f'{name} done ({time.monotonic() - began:.1f} s)')
+
+
+class Topics:
+    """Client-side subscriptions: the live arm pose and the nodes' latched JSON states."""
+
+    STATE_TOPICS = ('/skill/state', '/bag_player/state', '/omni/state')
+
+    def __init__(self, graph: Graph) -> None:
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from std_msgs.msg import String
+
+        from haptic_teleop.ros_util import LATCHED_QOS, STREAM_QOS
+
+        self.graph = graph
+        self._lock = threading.Lock()
+        self.pose: np.ndarray | None = None
+        self._states: dict[str, tuple[int, dict]] = {t: (0, {}) for t in self.STATE_TOPICS}
+        self._twist_type = TwistStamped
+        node = graph.node
+        node.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, STREAM_QOS)
+        for topic in self.STATE_TOPICS:
+            node.create_subscription(String, topic, lambda m, t=topic: self._on_state(t, m),
+                                     LATCHED_QOS)
+        self.cmd_pub = node.create_publisher(TwistStamped, '/arm/cmd_vel', STREAM_QOS)
+
+    def _on_pose(self, msg) -> None:
+        p = msg.pose.position
+        with self._lock:
+            self.pose = np.array([p.x, p.y, p.z])
+
+    def _on_state(self, topic: str, msg) -> None:
+        try:
+            state = json.loads(msg.data)
+        except ValueError:
+            return
+        with self._lock:
+            self._states[topic] = (self._states[topic][0] + 1, state)
+
+    def state(self, topic: str) -> tuple[int, dict]:
+        """Return (messages received so far, latest state) of a JSON state topic."""
+        with self._lock:
+            return self._states[topic]
+
+    def wait_state(self, topic: str, after: int, done: set[str], timeout: float) -> dict:
+        """Wait for a state in ``done`` received after message number ``after``."""
+        def reached() -> bool:
+            seq, state = self.state(topic)
+            return seq > after and state.get('state') in done
+
+        self.graph.wait(reached, timeout, f'{topic} to become {"/".join(sorted(done))}')
+        return self.state(topic)[1]
+
+    def move_to(self, target: np.ndarray, timeout: float = 30.0) -> None:
+        """Drive the arm to ``target`` (arm_base) with a proportional /arm/cmd_vel stream."""
+        self.graph.wait(lambda: self.pose is not None, 30.0, 'the first /arm/ee_pose')
+        deadline = time.monotonic() + timeout
+        msg = self._twist_type()
+        msg.header.frame_id = 'arm_base'
+        while True:
+            self.graph.check_alive()
+            error = np.asarray(target) - self.pose
+            if np.linalg.norm(error) < MOVE_TOL:
+                break
+            if time.monotonic() > deadline:
+                raise GraphError(f'arm did not reach {np.round(target, 4).tolist()} '
+                                 f'(at {np.round(self.pose, 4).tolist()})')
+            vel = MOVE_GAIN * error
+            speed = np.linalg.norm(vel)
+            if speed > MOVE_SPEED:
+                vel *= MOVE_SPEED / speed
+            self._publish(vel, msg)
+            time.sleep(0.01)
+        self._publish(np.zeros(3), msg)
+
+    def _publish(self, vel: np.ndarray, msg) -> None:
+        msg.header.stamp = self.graph.node.get_clock().now().to_msg()
+        msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = (float(v) for v in vel)
+        self.cmd_pub.publish(msg)
+
+
+class Experiment:
+    """State of one run: the graph, the output directory and the report being filled in."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.out = Path(args.out).resolve()
+        self.bags = Path(args.bags).resolve()
+        self.progress = Progress()
+        self.report: dict = {'letters': {}, 'notes': list(NOTES), 'protocol': {
+            'lcss_threshold': 'per axis 5 % (2.5 %) of the expert range, floor 1 mm',
+            'lcss_window': '5 % (2.5 %) of the expert length', 'resample': 'time, 100 Hz',
+            'normalisation': 'LCSS length / expert length'}}
+        self.graph: Graph | None = None
+        self.topics: Topics | None = None
+
+    # helpers --------------------------------------------------------------------------
+    def rel(self, path: Path) -> str:
+        """Return ``path`` relative to the data root (the output directory) for parameters."""
+        return str(path.relative_to(self.out))
+
+    def record(self, name: str) -> Path:
+        """Start bag_recorder into out/bags/<name>."""
+        bag, attempt = self.out / 'bags' / name, 1
+        while bag.exists():  # a repeated trial
+            attempt += 1
+            bag = self.out / 'bags' / f'{name}_{attempt}'
+        self.graph.set_params('bag_recorder', {'bag_path': self.rel(bag)})
+        self.graph.trigger('/bag_recorder/start')
+        time.sleep(RECORD_LEAD_S)
+        return bag
+
+    def evaluate(self, expert: Path, candidate: Path) -> dict:
+        """Score ``candidate`` against ``expert`` through lcss_evaluator's ~/evaluate."""
+        self.graph.set_params('lcss_evaluator', {'expert_bag': self.rel(expert),
+                                                 'candidate_bag': self.rel(candidate),
+                                                 'live': False})
+        result = self.graph.trigger('/lcss_evaluator/evaluate')
+        return {k: result[k] for k in SCORE_KEYS}
+
+    def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose') -> Path:
+        """Trajectory of a bag, resting head and tail trimmed, to trajectories/<l>_<role>.npz.
+
+        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. A recording
+        that lost messages (below :data:`MIN_RATE_HZ`) fails the stage.
+        """
+        t, xyz = load_trajectory(bag, topic)
+        rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
+        if rate < MIN_RATE_HZ:
+            raise GraphError(f'{bag.name} holds {topic} at {rate:.0f} Hz (< {MIN_RATE_HZ:.0f} Hz '
+                             'of the 100 Hz stream): messages were lost, is the machine '
+                             'overloaded?')
+        if topic.startswith('/omni/'):
+            xyz = _workspace_map().to_robot(xyz)
+        t, xyz = trim_rest(t, xyz)
+        path = self.out / 'trajectories' / f'{letter}_{role}.npz'
+        save_npz(path, t - t[0], xyz)
+        return path
+
+    def reset_arm(self, start: np.ndarray) -> None:
+        """Arm home (ink cleared), then to ``start``."""
+        self.graph.trigger('/arm_sim/reset')
+        self.topics.move_to(start)
+
+    def load_skill(self, letter: str, learner: str, use_time: bool) -> None:
+        """Make a trained skill the learner's current model (skill_learner ~/load)."""
+        self.graph.set_params('skill_learner', {'skill': letter, 'learner': learner,
+                                                'use_time': use_time})
+        self.graph.trigger('/skill_learner/load')
+
+    def run_skill(self, limit_s: float) -> tuple[float, bool]:
+        """Start the loaded skill, wait for its end; return (duration, ended by itself).
+
+        Raises :class:`SkillLost` when the learner stopped because the arm status went stale.
+        """
+        seq, _ = self.topics.state('/skill/state')
+        began = time.monotonic()
+        self.graph.trigger('/skill_learner/start')
+        try:
+            state = self.topics.wait_state('/skill/state', seq, SKILL_ENDED, limit_s)
+            ended = True
+        except GraphError as error:
+            if 'timed out' not in str(error):
+                raise
+            state, ended = {}, False
+        duration = time.monotonic() - began
+        self.graph.trigger('/skill_learner/stop')
+        if state.get('state') == 'error':
+            raise SkillLost(f'skill_learner stopped with an error: {state.get("reason")}')
+        return duration, ended
+
+    def retrying(self, what: str, trial):
+        """Run ``trial()``, repeated when the skill was lost (a stale arm status under load).
+
+        At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report.
+        """
+        attempt = 1
+        while True:
+            try:
+                return trial()
+            except SkillLost as error:
+                self.graph.trigger('/bag_recorder/stop')
+                self.graph.stop('omni_device_node')
+                if attempt == SKILL_ATTEMPTS:
+                    raise
+                attempt += 1
+                note = f'{what}: {error}; attempt {attempt} of {SKILL_ATTEMPTS}'
+                self.report['notes'].append(note)
+                self.progress.say(note)
+
+    # stages ---------------------------------------------------------------------------
+    def start_graph(self) -> None:
+        """Start the nodes that run for the whole experiment."""
+        from std_srvs.srv import Trigger
+
+        missing = [exe for exe in NODES if not (Path(sys.prefix) / 'bin' / exe).exists()]
+        if missing:
+            raise GraphError(f'node executables not installed: {", ".join(missing)}')
+        for name in ('bags', 'trajectories', 'models'):
+            shutil.rmtree(self.out / name, ignore_errors=True)  # this runner's own output
+        self.graph = Graph(self.out / 'logs')
+        self.progress.say(f'ROS_DOMAIN_ID={self.graph.domain}, logs in {self.out / "logs"}')
+        data = str(self.out)
+        self.graph.start('arm_sim_node', {'data_root': data})
+        self.graph.start('workspace_mapper_node', {'enabled': False})
+        self.graph.start('bag_recorder_node', {'data_root': data, 'topics': RECORD_TOPICS})
+        self.graph.start('bag_player_node', {'data_root': str(self.bags),
+                                             'topics': ['/omni/pose', '/omni/twist']})
+        self.graph.start('skill_learner_node', {'data_root': data,
+                                                'model_root': str(self.out / 'models')})
+        self.graph.start('lcss_evaluator_node', {'data_root': data})
+        for service in ('/arm_sim/reset', '/bag_recorder/start', '/bag_player/play',
+                        '/skill_learner/train', '/lcss_evaluator/evaluate'):
+            self.graph.client(Trigger, service, timeout=120.0)
+        self.topics = Topics(self.graph)
+
+    def replay_expert(self, letter: str) -> list[Path]:
+        """Replay the shipped demos through mapper and arm; record the arm's motion."""
+        demos = DEMOS[letter][:1] if self.args.quick else DEMOS[letter]
+        recorded = []
+        for index, name in enumerate(demos, start=1):
+            _, device = load_trajectory(self.bags / name, '/omni/pose')
+            self.reset_arm(_workspace_map().to_robot(device[0]))
+            self.graph.set_params('workspace_mapper', {'enabled': True})
+            bag = self.record(f'{letter}_expert_{index}')
+            seq, _ = self.topics.state('/bag_player/state')
+            self.graph.set_params('bag_player', {'bag_path': name})
+            played = self.graph.trigger('/bag_player/play')
+            self.topics.wait_state('/bag_player/state', seq, {'done'},
+                                   float(played['duration']) + 10.0)
+            time.sleep(0.3)  # the arm settles on the last mapped point
+            self.graph.trigger('/bag_recorder/stop')
+            self.graph.set_params('workspace_mapper', {'enabled': False})
+            recorded.append(bag)
+        return recorded
+
+    def train(self, letter: str, learner: str, use_time: bool, bags: list[Path]) -> dict:
+        """Train one learner through skill_learner's ~/train; return its JSON summary."""
+        self.graph.set_params('skill_learner', {
+            'learner': learner, 'use_time': use_time, 'skill': letter,
+            'bag_paths': [self.rel(b) for b in bags]})
+        return self.graph.trigger('/skill_learner/train', timeout=300.0)
+
+    def run_letter(self, letter: str) -> None:
+        """All stages of one letter."""
+        p = self.progress
+        with p(f"'{letter}': replay the expert demos through mapper and arm"):
+            demos = self.replay_expert(letter)
+            expert = self.save(letter, 'expert', demos[0])
+            t, xyz = load_trajectory(expert)
+            entry = self.report['letters'][letter] = {
+                'expert': {'demos': len(demos), 'duration_s': float(t[-1]),
+                           'raw_bytes': sum(_raw_bytes(b) for b in demos)},
+                'learners': {}}
+        start, limit = xyz[0], 2.0 * float(t[-1]) + 3.0
+        for learner in self.args.learners:
+            result: dict = {}
+            for use_time in (True,) if self.args.quick else (True, False):
+                tag = f"'{letter}' {learner.upper()}{'' if use_time else ' without time'}"
+                with p(f'{tag}: train'):
+                    summary = self.train(letter, learner, use_time, demos)
+                with p(f'{tag}: the arm writes'):
+                    role = f'robot_{learner}' + ('' if use_time else '_notime')
+                    self.load_skill(letter, learner, use_time)
+                    bag, duration, ended = self.retrying(
+                        f'{tag} writing', lambda r=role: self.robot_trial(letter, r, start,
+                                                                          limit))
+                    scores = self.evaluate(expert, self.save(letter, role, bag))
+                    p.say(f'{tag}: LCSS {100 * scores["lcss_5"]:.1f} % (5 %), '
+                          f'{100 * scores["lcss_2_5"]:.1f} % (2.5 %), end point '
+                          f'{1e3 * scores["endpoint_error_m"]:.2f} mm, {duration:.1f} s')
+                if use_time:
+                    result.update(scores, duration_s=duration,
+                                  train_s=summary['training_time_s'],
+                                  model_bytes=summary['model_bytes'],
+                                  training=summary)
+                else:
+                    result['no_time'] = dict(scores, duration_s=duration, stopped=ended)
+            entry['learners'][learner] = result
+        self.run_novice(letter, expert, start, limit)
+
+    def robot_trial(self, letter: str, role: str, start: np.ndarray, limit: float
+                    ) -> tuple[Path, float, bool]:
+        """Let the arm write with the loaded skill from ``start``; (bag, duration, ended)."""
+        self.reset_arm(start)
+        bag = self.record(f'{letter}_{role}')
+        duration, ended = self.run_skill(limit)
+        self.graph.trigger('/bag_recorder/stop')
+        return bag, duration, ended
+
+    def novice_trial(self, letter: str, role: str, expert: Path,
+                     learner: str | None, start: np.ndarray, limit: float) -> dict:
+        """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores."""
+        self.graph.start('omni_device_node', {'hand': 'novice', 'glyph': letter,
+                                              'seed': NOVICE_SEED})
+        if learner is not None:
+            self.load_skill(letter, learner, True)
+            self.reset_arm(start)
+        bag = self.record(f'{letter}_{role}')
+        seq, _ = self.topics.state('/omni/state')
+        hand = self.graph.trigger('/omni_device/start')
+        if learner is not None:
+            self.run_skill(limit)
+        self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
+        self.graph.trigger('/bag_recorder/stop')
+        self.graph.stop('omni_device_node')
+        if learner is not None:
+            self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
+        scores = self.evaluate(expert, self.save(letter, role, bag, '/omni/pose'))
+        self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
+                          f"{100 * scores['lcss_5']:.1f} % (5 %)")
+        return scores
+
+    def run_novice(self, letter: str, expert: Path, start: np.ndarray, limit: float
+                   ) -> None:
+        """Run the simulated novice unguided, then guided by each learner's skill."""
+        learners = self.report['letters'][letter]['learners']
+        with self.progress(f"'{letter}': novice unguided"):
+            unguided = self.novice_trial(letter, 'novice_unguided', expert, None, start,
+                                         limit)
+        self.graph.start('guidance_node', {'mode': 'active'})
+        for learner in self.args.learners:
+            with self.progress(f"'{letter}': novice guided by {learner.upper()}"):
+                role = f'novice_guided_{learner}'
+                guided = self.retrying(f"'{letter}' {role}", lambda r=role, n=learner:
+                                       self.novice_trial(letter, r, expert, n, start, limit))
+                learners[learner].update(novice_unguided=unguided, novice_guided=guided)
+        self.graph.stop('guidance_node')
+
+    def run(self) -> int:
+        """Run the whole experiment; 0 on success, 1 (naming the failed stage) on failure."""
+        p = self.progress
+        try:
+            with p('start the node graph'):
+                self.start_graph()
+            for letter in self.args.letters:
+                self.run_letter(letter)
+            with p('write the report'):
+                self.report['elapsed_s'] = round(time.monotonic() - p.start, 1)
+                written = rep.write_report(self.report, self.out)
+        except (StageError, GraphError) as error:
+            p.say(f'FAILED: {error}')
+            return 1
+        finally:
+            if self.graph is not None:
+                self.graph.close()
+        print()
+        print(rep.tables_markdown(self.report))
+        p.say(f'finished; wrote {", ".join(str(w.relative_to(self.out)) for w in written[:2])}'
+              f' and {len(written) - 2} figures in {self.out}')
+        return 0
+
+
+def _raw_bytes(bag: Path) -> int:
+    return 7 * 8 * len(load_trajectory(bag)[0])
+
+
+def _workspace_map():
+    from haptic_teleop.workspace import default_map
+
+    return default_map()
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """Command line of ``skill_experiment``."""
+    parser = argparse.ArgumentParser(
+        prog='skill_experiment', description="Run the paper's experiment through the node "
+        'graph (headless) and write out/report.md, out/report.json, figures, trajectories.')
+    parser.add_argument('--out', default='out', help='output directory (default: out)')
+    parser.add_argument('--letters', nargs='+', default=list(DEMOS), choices=list(DEMOS))
+    parser.add_argument('--learners', nargs='+', default=list(rep.LEARNERS),
+                        choices=list(rep.LEARNERS))
+    parser.add_argument('--bags', default=str(REPO_BAGS),
+                        help='directory of the expert demo bags (default: the shipped bags/)')
+    parser.add_argument('--quick', action='store_true',
+                        help='one demo per letter, no without-time ablation (the CI test)')
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script ``skill_experiment``."""
+    return Experiment(parse_args(argv)).run()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,185 @@
+"""Run node executables as separate processes and talk to them from one client node.
+
+Used by the experiment runner. A run claims its own ROS_DOMAIN_ID (an flock on one file per
+id in the temp directory, the same lock files as tests/ros_harness.py, so concurrent runs and
+test sessions never share a domain) and restricts discovery to localhost. Processes are
+started from the console scripts in ``sys.prefix/bin`` with ``-p name:=value`` parameters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import fcntl
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Any, TextIO
+
+DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
+BIN = Path(sys.prefix) / 'bin'
+
+
+class GraphError(RuntimeError):
+    """A node died, a service failed or something did not appear in time."""
+
+
+def claim_domain() -> tuple[int, TextIO]:
+    """Lock a free ROS domain id in 1..100; keep the returned handle open while using it."""
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for offset in range(100):
+        domain = 1 + (os.getpid() + 37 + offset) % 100
+        handle = open(DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        return domain, handle
+    raise GraphError('no free ROS_DOMAIN_ID in 1..100')
+
+
+def param_arg(name: str, value: Any) -> str:
+    """One ``name:=value`` argument with the value as a YAML scalar or list."""
+    return f'{name}:={json.dumps(value)}'
+
+
+class Graph:
+    """Node processes of one run plus an rclpy client node spun in a background thread."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.domain, self._lock = claim_domain()
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
+                        RCUTILS_COLORIZED_OUTPUT='0')
+        self.env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+        os.environ.update({k: self.env[k] for k in ('ROS_DOMAIN_ID',
+                                                    'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                    'AMENT_PREFIX_PATH')})
+        self.procs: dict[str, subprocess.Popen] = {}
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('skill_experiment', context=self.context)
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    # processes -----------------------------------------------------------------
+    def start(self, exe: str, params: dict[str, Any] | None = None) -> subprocess.Popen:
+        """Start console script ``exe`` with parameters; its output goes to log_dir."""
+        path = BIN / exe
+        if not path.exists():
+            raise GraphError(f'executable {exe} is not installed in {BIN}')
+        cmd = [str(path), '--ros-args']
+        for name, value in (params or {}).items():
+            cmd += ['-p', param_arg(name, value)]
+        with open(self.log_dir / f'{exe}.log', 'ab') as log:
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, env=self.env)
+        self.procs[exe] = proc
+        return proc
+
+    def log_tail(self, exe: str, chars: int = 3000) -> str:
+        """Return the end of a process's log."""
+        path = self.log_dir / f'{exe}.log'
+        return path.read_text(errors='replace')[-chars:] if path.exists() else ''
+
+    def check_alive(self) -> None:
+        """Raise GraphError naming the first process that exited."""
+        for exe, proc in self.procs.items():
+            if proc.poll() is not None:
+                raise GraphError(f'node {exe} exited with status {proc.returncode}:\n'
+                                 f'{self.log_tail(exe)}')
+
+    def stop(self, exe: str, timeout: float = 10.0) -> int | None:
+        """SIGINT one process, SIGKILL after ``timeout``; return its exit status."""
+        proc = self.procs.pop(exe, None)
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+        return proc.returncode
+
+    def close(self) -> None:
+        """Stop every process (newest first) and the client node."""
+        for exe in reversed(list(self.procs)):
+            self.stop(exe)
+        self._executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+        self._thread.join(5)
+        self._lock.close()
+
+    # waiting and calling -------------------------------------------------------------
+    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Poll ``predicate`` (and the processes' health) until true or time out."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise GraphError(f'timed out after {timeout:.0f} s waiting for {what}')
+            time.sleep(0.02)
+
+    def client(self, srv_type, service: str, timeout: float = 30.0):
+        """Return a ready client of ``service``."""
+        client = self.node.create_client(srv_type, service)
+        self.wait(client.service_is_ready, timeout, f'service {service}')
+        return client
+
+    def call(self, srv_type, service: str, request=None, timeout: float = 60.0):
+        """Call a service and return the response."""
+        client = self.client(srv_type, service)
+        future = client.call_async(request if request is not None else srv_type.Request())
+        self.wait(future.done, timeout, f'the response of {service}')
+        self.node.destroy_client(client)
+        return future.result()
+
+    def trigger(self, service: str, timeout: float = 60.0) -> dict | str:
+        """Call a std_srvs/Trigger service; return its JSON (or text) message on success."""
+        from std_srvs.srv import Trigger
+
+        response = self.call(Trigger, service, timeout=timeout)
+        if not response.success:
+            raise GraphError(f'{service} failed: {response.message}')
+        try:
+            return json.loads(response.message)
+        except ValueError:
+            return response.message
+
+    def set_params(self, node_name: str, values: dict[str, Any]) -> None:
+        """Set parameters of a running node through its set_parameters service."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        request = SetParameters.Request()
+        request.parameters = [Parameter(k, value=v).to_parameter_msg()
+                              for k, v in values.items()]
+        response = self.call(SetParameters, f'/{node_name}/set_parameters', request)
+        for name, result in zip(values, response.results):
+            if not result.successful:
+                raise GraphError(f'{node_name}: parameter {name} refused: {result.reason}')

@@ -1,0 +1,34 @@
+"""skill_experiment fails loudly: non-zero exit naming the stage and the reason."""
+
+import subprocess
+import sys
+
+import pytest
+
+from lcss_eval.experiment import parse_args
+from lcss_eval.graph import param_arg
+
+
+def test_arguments_and_parameter_rendering():
+    args = parse_args(['--letters', '3', 'b', '--learners', 'svr', '--quick'])
+    assert args.letters == ['3', 'b'] and args.learners == ['svr'] and args.quick
+    with pytest.raises(SystemExit):
+        parse_args(['--letters', 'Q'])
+    assert param_arg('bag_paths', ['a b', "c'd"]) == 'bag_paths:=["a b", "c\'d"]'
+    assert param_arg('use_time', False) == 'use_time:=false'
+    assert param_arg('rate', 1.0) == 'rate:=1.0'
+
+
+@pytest.mark.ros
+def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
+    done = subprocess.run(
+        [sys.executable, '-m', 'lcss_eval.experiment', '--letters', '3', '--quick',
+         '--bags', str(tmp_path / 'no_bags'), '--out', str(tmp_path / 'out')],
+        capture_output=True, text=True, timeout=180, stdin=subprocess.DEVNULL)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert 'FAILED: stage "\'3\': replay the expert demos through mapper and arm" failed' \
+        in done.stdout
+    assert 'no such trajectory file or bag' in done.stdout
+    assert not (tmp_path / 'out' / 'report.json').exists()
+    logs = {p.name for p in (tmp_path / 'out' / 'logs').iterdir()}
+    assert {'arm_sim_node.log', 'skill_learner_node.log'} <= logs

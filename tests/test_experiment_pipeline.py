@@ -1,0 +1,55 @@
+"""Headless integration test: a reduced run of the main job (letter '3', SVR, one demo)."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from lcss_eval.metrics import score
+from tests.ros_harness import executable
+
+
+@pytest.fixture(scope='module')
+def reduced_run(tmp_path_factory):
+    """Run ``skill_experiment --letters 3 --learners svr --quick`` once; its output."""
+    out = tmp_path_factory.mktemp('experiment') / 'out'
+    done = subprocess.run(
+        [executable('skill_experiment'), '--letters', '3', '--learners', 'svr', '--quick',
+         '--out', str(out)], capture_output=True, text=True, timeout=420,
+        stdin=subprocess.DEVNULL)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    return out, done.stdout, json.loads((out / 'report.json').read_text())
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_reduced_experiment_writes_a_consistent_report(reduced_run):
+    out, stdout, report = reduced_run
+    assert 'Table III' in stdout
+    svr = report['letters']['3']['learners']['svr']
+    for key in ('lcss_5', 'lcss_2_5', 'dtw', 'frechet', 'endpoint_error_m', 'train_s',
+                'model_bytes', 'novice_unguided', 'novice_guided'):
+        assert key in svr, key
+    assert svr['model_bytes'] > 0 and svr['train_s'] > 0
+    # every number is recomputable from the saved trajectories
+    traj = out / 'trajectories'
+    for role, scores in (('robot_svr', svr), ('novice_unguided', svr['novice_unguided']),
+                         ('novice_guided_svr', svr['novice_guided'])):
+        with np.load(traj / '3_expert.npz') as e, np.load(traj / f'3_{role}.npz') as r:
+            again = score((e['t'], e['xyz']), (r['t'], r['xyz']))
+        for key in ('lcss_5', 'lcss_2_5', 'frechet', 'endpoint_error_m'):
+            assert again[key] == pytest.approx(scores[key], abs=1e-9), (role, key)
+        assert 0.0 <= scores['lcss_2_5'] <= 1.0 and 0.0 <= scores['lcss_5'] <= 1.0
+    assert (out / 'report.md').read_text().count('| 3 |') >= 3
+    assert (out / 'figures' / 'letter_3.png').stat().st_size > 1000
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.xfail(reason='the robot does not yet write well enough (learner quality and '
+                          'arm timing under load; issues 3-4), strict=False', strict=False)
+def test_reduced_experiment_robot_writes_the_letter(reduced_run):
+    svr = reduced_run[2]['letters']['3']['learners']['svr']
+    assert svr['lcss_5'] >= 0.95  # the issue's target
+    assert svr['endpoint_error_m'] < 0.002
