@@ -23,12 +23,14 @@ import time
 import numpy as np
 
 from haptic_teleop.bag_io import read_records
-from haptic_teleop.make_expert_bags import Graph, claim_domain, record_demos
+from haptic_teleop.graph import Graph, claim_domain
+from haptic_teleop.make_expert_bags import record_demos
 
 
 def bench_tracking(work: Path) -> tuple[dict, Path]:
     """Record the '3' demo through the graph; return its tracking figures and the bag."""
-    summary = record_demos(work, [('3', (1,))], log=lambda text: print(f'  {text}'))[0]
+    summary = record_demos(work, [('3', (1,))], log=lambda text: print(f'  {text}'),
+                           domain=int(os.environ['ROS_DOMAIN_ID']))[0]
     bag = work / summary['bag']
     times = [r.t_ns for r in read_records(bag, ['/arm/ee_pose'])]
     return {
@@ -53,7 +55,7 @@ def bench_player(graph: Graph, bag: Path, plays: int) -> dict:
         recorded.setdefault(record.topic, []).append(record.t_ns)
         types[record.topic] = record.msgtype
     remap = [f'{topic}:=/replay{topic}' for topic in recorded]
-    graph.start('player', 'bag_player_node', {
+    graph.start('bag_player_node', {
         'data_root': str(bag.parent), 'bag_path': bag.name, 'remap': remap})
     received: dict[str, list[float]] = {topic: [] for topic in recorded}
     for topic in recorded:
@@ -80,7 +82,7 @@ def bench_player(graph: Graph, bag: Path, plays: int) -> dict:
             kept.append(len(stamps) / len(recorded[topic]))
             if len(got) == len(want):
                 errors += list(np.abs(got - want))
-    graph.stop('player')
+    graph.stop('bag_player_node')
     err = np.asarray(errors)
     return {'player_interval_error_median_ms': round(float(np.median(err)) * 1e3, 3),
             'player_interval_error_p95_ms': round(float(np.percentile(err, 95)) * 1e3, 3),
@@ -95,7 +97,7 @@ def bench_recorder(graph: Graph, work: Path, duration: float) -> dict:
     from haptic_teleop import ros_util
     from haptic_teleop.ros_msgs import pose_msg
 
-    graph.start('recorder', 'bag_recorder_node', {
+    graph.start('bag_recorder_node', {
         'topics': ['/bench/pose'], 'data_root': str(work), 'bag_path': 'keep_rate'})
     publisher = graph.node.create_publisher(PoseStamped, '/bench/pose', ros_util.STREAM_QOS)
     graph.wait(lambda: publisher.get_subscription_count() > 0, 30.0, 'recorder subscription')
@@ -113,7 +115,7 @@ def bench_recorder(graph: Graph, work: Path, duration: float) -> dict:
     timer.cancel()
     time.sleep(0.5)
     reply = graph.trigger('/bag_recorder/stop')
-    graph.stop('recorder')
+    graph.stop('bag_recorder_node')
     in_bag = sum(1 for _ in read_records(work / 'keep_rate'))
     return {'recorder_published': sent, 'recorder_in_bag': in_bag,
             'recorder_reported': reply['messages'],
@@ -139,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         print('arm tracking over the 3 demo ...')
         tracking, bag = bench_tracking(work / 'demo')
         results.update(tracking)
-        graph = Graph(work)
+        graph = Graph(work, domain)
         try:
             print('player timing ...')
             results.update(bench_player(graph, bag, args.plays))

@@ -11,41 +11,29 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-import fcntl
 import os
 from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from typing import Any
 
 import pytest
 
-_DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
+from haptic_teleop.graph import claim_domain
+
 _domain_lock_file = None
 VENV_BIN = Path(sys.prefix) / 'bin'
 
 
 def claim_domain_id() -> int:
-    """Lock and return a ROS domain id in 1..100 that no other live test run holds."""
+    """Lock and return a ROS domain id in 1..100 that no other live run holds."""
     global _domain_lock_file
-    _DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = os.getpid() % 100
-    for offset in range(100):
-        domain = 1 + (start + offset) % 100
-        handle = open(_DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _domain_lock_file = handle
-        return domain
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100')
+    domain, _domain_lock_file = claim_domain()
+    return domain
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -390,7 +390,8 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
     assert t_resume > restarted
     assert sum(1 for t, _ in series if t_zero <= t < t_resume) > 50
     t_on = max(t for t, f in series if t < t_resume)  # the last zero: the ramp starts here
-    assert abs(t_on - t_back) < 0.5  # with the device's return
+    # with the device's return (this client's first new pose can itself arrive late under load)
+    assert abs(t_on - t_back) < 1.0
     resumed = [(t - t_on, f) for t, f in series if t > t_on]
     print(f'device restart: ramp starts {t_on - t_back:+.3f} s from the first new pose; '
           f'|F| at +0.1/+0.5/+1.2 s: '

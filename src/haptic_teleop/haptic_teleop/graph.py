@@ -1,8 +1,9 @@
 """Run node executables as separate processes and talk to them from one client node.
 
-Used by make_expert_bags and the teleop benchmark. Processes are started from the console
-scripts in ``sys.prefix/bin`` (or PATH) with ``-p name:=value`` parameters, their output goes
-to a log directory, and a client node in its own rclpy context is spun in a thread.
+Used by the experiment runner, make_expert_bags and the test harness. A run claims its own
+ROS_DOMAIN_ID (an flock on one file per id in the temp directory, so concurrent runs and
+test sessions never share a domain) and restricts discovery to localhost. Processes are
+started from the console scripts in ``sys.prefix/bin`` with ``-p name:=value`` parameters.
 """
 
 from __future__ import annotations
@@ -10,138 +11,179 @@ from __future__ import annotations
 from collections.abc import Callable
 import fcntl
 import json
+import os
 from pathlib import Path
-import shutil
 import signal
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from typing import Any, TextIO
+
+DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
+BIN = Path(sys.prefix) / 'bin'
 
 
-def claim_domain(low: int = 101, high: int = 200) -> tuple[int, object]:
-    """Claim a ROS domain id no other make_expert_bags/bench run holds (flock), and its lock."""
-    lock_dir = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
-    lock_dir.mkdir(parents=True, exist_ok=True)
-    for domain in range(low, high + 1):
-        handle = open(lock_dir / f'{domain}.lock', 'w')
+class GraphError(RuntimeError):
+    """A node died, a service failed or something did not appear in time."""
+
+
+def claim_domain() -> tuple[int, TextIO]:
+    """Lock a free ROS domain id in 1..100; keep the returned handle open while using it."""
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for offset in range(100):
+        domain = 1 + (os.getpid() + 37 + offset) % 100
+        handle = open(DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             handle.close()
             continue
         return domain, handle
-    raise RuntimeError(f'no free ROS domain in {low}..{high}')
+    raise GraphError('no free ROS_DOMAIN_ID in 1..100')
 
 
-def _executable(name: str) -> str:
-    candidate = Path(sys.prefix) / 'bin' / name
-    found = str(candidate) if candidate.exists() else shutil.which(name)
-    if found is None:
-        raise FileNotFoundError(f'executable {name!r} not found (is its package installed?)')
-    return found
+def param_arg(name: str, value: Any) -> str:
+    """One ``name:=value`` argument with the value as a YAML scalar or list."""
+    return f'{name}:={json.dumps(value)}'
 
 
 class Graph:
-    """Node processes plus a client node (own rclpy context, spun in a thread)."""
+    """Node processes of one run plus an rclpy client node spun in a background thread."""
 
-    def __init__(self, log_dir: Path) -> None:
+    def __init__(self, log_dir: Path, domain: int | None = None) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        if domain is None:
+            self.domain, self._lock = claim_domain()
+        else:
+            self.domain, self._lock = domain, None
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
+                        RCUTILS_COLORIZED_OUTPUT='0')
+        self.env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+        os.environ.update({k: self.env[k] for k in ('ROS_DOMAIN_ID',
+                                                    'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                    'AMENT_PREFIX_PATH')})
+        self.procs: dict[str, subprocess.Popen] = {}
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        self.log_dir = log_dir
-        self.processes: dict[str, subprocess.Popen] = {}
+        self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('make_expert_bags', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
+        self.node = rclpy.create_node('skill_experiment', context=self.context)
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
 
     def _spin(self) -> None:
         from rclpy.executors import ExternalShutdownException
 
         try:
-            self.executor.spin()
+            self._executor.spin()
         except ExternalShutdownException:
             pass
 
-    def start(self, label: str, exe: str, params: dict[str, object]) -> None:
-        """Start ``exe`` with ``-p`` parameters, its output in the log directory."""
-        cmd = [_executable(exe), '--ros-args']
-        for key, value in params.items():
-            text = json.dumps(value) if not isinstance(value, str) else f"'{value}'"
-            cmd += ['-p', f'{key}:={text}']
-        with open(self.log_dir / f'{label}.log', 'ab') as log:
-            self.processes[label] = subprocess.Popen(
-                cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    # processes -----------------------------------------------------------------
+    def start(self, exe: str, params: dict[str, Any] | None = None) -> subprocess.Popen:
+        """Start console script ``exe`` with parameters; its output goes to log_dir."""
+        path = BIN / exe
+        if not path.exists():
+            raise GraphError(f'executable {exe} is not installed in {BIN}')
+        cmd = [str(path), '--ros-args']
+        for name, value in (params or {}).items():
+            cmd += ['-p', param_arg(name, value)]
+        with open(self.log_dir / f'{exe}.log', 'ab') as log:
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, env=self.env)
+        self.procs[exe] = proc
+        return proc
 
-    def stop(self, label: str, timeout: float = 10.0) -> None:
-        """SIGINT a process, SIGKILL it after ``timeout``."""
-        proc = self.processes.pop(label, None)
-        if proc is None or proc.poll() is not None:
-            return
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
+    def log_tail(self, exe: str, chars: int = 3000) -> str:
+        """Return the end of a process's log."""
+        path = self.log_dir / f'{exe}.log'
+        return path.read_text(errors='replace')[-chars:] if path.exists() else ''
 
-    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
-        """Poll until ``predicate`` holds; raise RuntimeError naming ``what`` otherwise."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return
-            for label, proc in self.processes.items():
-                if proc.poll() is not None:
-                    raise RuntimeError(f'{label} exited with {proc.returncode} while waiting '
-                                       f'for {what}; see {self.log_dir / label}.log')
-            time.sleep(0.02)
-        raise RuntimeError(f'timed out after {timeout:.0f} s waiting for {what}')
+    def check_alive(self) -> None:
+        """Raise GraphError naming the first process that exited."""
+        for exe, proc in self.procs.items():
+            if proc.poll() is not None:
+                raise GraphError(f'node {exe} exited with status {proc.returncode}:\n'
+                                 f'{self.log_tail(exe)}')
 
-    def call(self, service: str, srv_type=None, request=None, timeout: float = 30.0):
-        """Call a service (std_srvs/Trigger by default) and return the response."""
-        from std_srvs.srv import Trigger
-
-        srv_type = srv_type or Trigger
-        client = self.node.create_client(srv_type, service)
-        try:
-            self.wait(client.service_is_ready, timeout, f'service {service}')
-            future = client.call_async(request or srv_type.Request())
-            self.wait(future.done, timeout, f'response of {service}')
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
-
-    def trigger(self, service: str, timeout: float = 30.0) -> dict:
-        """Call a Trigger service that must succeed; return its JSON reply."""
-        reply = self.call(service, timeout=timeout)
-        if not reply.success:
-            raise RuntimeError(f'{service} failed: {reply.message}')
-        return json.loads(reply.message) if reply.message.startswith('{') else {}
-
-    def set_string(self, node: str, name: str, value: str) -> None:
-        """Set a string parameter of a running node."""
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-        from rcl_interfaces.srv import SetParameters
-
-        request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
-            type=ParameterType.PARAMETER_STRING, string_value=value))])
-        result = self.call(f'/{node}/set_parameters', SetParameters, request).results[0]
-        if not result.successful:
-            raise RuntimeError(f'setting {node}.{name} failed: {result.reason}')
+    def stop(self, exe: str, timeout: float = 10.0) -> int | None:
+        """SIGINT one process, SIGKILL after ``timeout``; return its exit status."""
+        proc = self.procs.pop(exe, None)
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+        return proc.returncode
 
     def close(self) -> None:
-        """Stop every process and the client node."""
-        import rclpy
-
-        for label in list(self.processes)[::-1]:
-            self.stop(label)
-        self.executor.shutdown()
+        """Stop every process (newest first) and the client node."""
+        for exe in reversed(list(self.procs)):
+            self.stop(exe)
+        self._executor.shutdown()
         self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self.thread.join(5)
+        self._rclpy.try_shutdown(context=self.context)
+        self._thread.join(5)
+        if self._lock is not None:
+            self._lock.close()
+
+    # waiting and calling -------------------------------------------------------------
+    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Poll ``predicate`` (and the processes' health) until true or time out."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise GraphError(f'timed out after {timeout:.0f} s waiting for {what}')
+            time.sleep(0.02)
+
+    def client(self, srv_type, service: str, timeout: float = 30.0):
+        """Return a ready client of ``service``."""
+        client = self.node.create_client(srv_type, service)
+        self.wait(client.service_is_ready, timeout, f'service {service}')
+        return client
+
+    def call(self, srv_type, service: str, request=None, timeout: float = 60.0):
+        """Call a service and return the response."""
+        client = self.client(srv_type, service)
+        future = client.call_async(request if request is not None else srv_type.Request())
+        self.wait(future.done, timeout, f'the response of {service}')
+        self.node.destroy_client(client)
+        return future.result()
+
+    def trigger(self, service: str, timeout: float = 60.0) -> dict | str:
+        """Call a std_srvs/Trigger service; return its JSON (or text) message on success."""
+        from std_srvs.srv import Trigger
+
+        response = self.call(Trigger, service, timeout=timeout)
+        if not response.success:
+            raise GraphError(f'{service} failed: {response.message}')
+        try:
+            return json.loads(response.message)
+        except ValueError:
+            return response.message
+
+    def set_params(self, node_name: str, values: dict[str, Any]) -> None:
+        """Set parameters of a running node through its set_parameters service."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        request = SetParameters.Request()
+        request.parameters = [Parameter(k, value=v).to_parameter_msg()
+                              for k, v in values.items()]
+        response = self.call(SetParameters, f'/{node_name}/set_parameters', request)
+        for name, result in zip(values, response.results):
+            if not result.successful:
+                raise GraphError(f'{node_name}: parameter {name} refused: {result.reason}')

@@ -24,7 +24,7 @@ import numpy as np
 
 from haptic_teleop.bag_io import BagError, read_trajectory
 from haptic_teleop.demo_quality import max_gap_s, tracking_error
-from haptic_teleop.graph import Graph, claim_domain
+from haptic_teleop.graph import Graph
 
 #: (text, seeds) of the shipped demos.
 DEMOS: tuple[tuple[str, tuple[int, ...]], ...] = (('3', (1,)), ('b', (1, 2)), ('ML', (1, 2)))
@@ -64,7 +64,7 @@ def _record_one(graph: Graph, staging: Path, text: str, seed: int, wmap, device_
     staged = f'{suffix}/{name}'
     log(f'{name}: starting the expert hand')
     states.clear()
-    graph.start('device', 'omni_device_node', {'hand': 'expert', 'glyph': text, 'seed': seed})
+    graph.start('omni_device_node', {'hand': 'expert', 'glyph': text, 'seed': seed})
     try:
         graph.trigger('/arm_sim/reset')
 
@@ -75,7 +75,7 @@ def _record_one(graph: Graph, staging: Path, text: str, seed: int, wmap, device_
             return float(np.linalg.norm(_xyz(ee_pose[-1]) - target)) < 0.001
 
         graph.wait(settled, 30.0, f'the arm to reach the resting stylus ({name})')
-        graph.set_string('bag_recorder', 'bag_path', staged)
+        graph.set_params('bag_recorder', {'bag_path': staged})
         graph.trigger('/bag_recorder/start')
         started = graph.trigger('/omni_device/start')
         graph.wait(lambda: bool(states) and json.loads(states[-1].data)['state'] == 'done',
@@ -83,7 +83,7 @@ def _record_one(graph: Graph, staging: Path, text: str, seed: int, wmap, device_
         time.sleep(TAIL_S)
         summary = graph.trigger('/bag_recorder/stop')
     finally:
-        graph.stop('device')
+        graph.stop('omni_device_node')
     bag = staging / staged
     size = sum(p.stat().st_size for p in bag.iterdir())
     if size >= MAX_BAG_BYTES:
@@ -103,7 +103,8 @@ def _record_one(graph: Graph, staging: Path, text: str, seed: int, wmap, device_
 
 
 def record_demos(out: Path, demos: Iterable[tuple[str, Sequence[int]]],
-                 log: Callable[[str], None] = print, retries: int = 4) -> list[dict]:
+                 log: Callable[[str], None] = print, retries: int = 4,
+                 domain: int | None = None) -> list[dict]:
     """Record each (text, seed) demo through the real graph into ``out``; return summaries.
 
     Bags are recorded into a staging directory inside ``out`` and moved into place only when
@@ -121,12 +122,12 @@ def record_demos(out: Path, demos: Iterable[tuple[str, Sequence[int]]],
     staging = Path(tempfile.mkdtemp(dir=out, prefix='.make_expert_bags_'))
     log_dir = Path(tempfile.mkdtemp(prefix='make_expert_bags_logs_'))
     wmap = default_map()
-    graph = Graph(log_dir)
+    graph = Graph(log_dir, domain)
     summaries = []
     try:
-        graph.start('arm_sim', 'arm_sim_node', {})
-        graph.start('mapper', 'workspace_mapper_node', {})
-        graph.start('recorder', 'bag_recorder_node', {'data_root': str(staging)})
+        graph.start('arm_sim_node', {})
+        graph.start('workspace_mapper_node', {})
+        graph.start('bag_recorder_node', {'data_root': str(staging)})
         device_pose = _latest(graph, '/omni/pose', PoseStamped, ros_util.STREAM_QOS)
         ee_pose = _latest(graph, '/arm/ee_pose', PoseStamped, ros_util.STREAM_QOS)
         states = _latest(graph, '/omni/state', String, ros_util.LATCHED_QOS)
@@ -231,22 +232,12 @@ def main(argv: list[str] | None = None) -> int:
     demos = [(text, tuple(s for s in seeds if not args.only or bag_name(text, s) in args.only))
              for text, seeds in DEMOS]
     if not args.figure_only:
-        lock = None
-        if args.domain_id is None:
-            domain, lock = claim_domain()
-        else:
-            domain = args.domain_id
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
         try:
-            summaries = record_demos(out, [(text, seeds) for text, seeds in demos if seeds])
+            summaries = record_demos(out, [(text, seeds) for text, seeds in demos if seeds],
+                                     domain=args.domain_id)
         except (RuntimeError, OSError, BagError, KeyboardInterrupt) as error:
             print(f'make_expert_bags: error: {error}', file=sys.stderr)
             return 2
-        finally:
-            if lock is not None:
-                lock.close()
         print(json.dumps(summaries, indent=1))
     if args.figure or args.figure_only:
         figure = Path(args.figure or 'docs/expert_glyphs.png')

@@ -10,6 +10,30 @@ import numpy as np
 
 from haptic_teleop.files import write_atomically
 
+#: Below this smoothed speed (m/s) a hand or a pen is at rest (the protocol's rest rule).
+REST_SPEED = 0.005
+#: Standard deviation (s) of the Gaussian low-pass used before measuring the rest speed.
+REST_SMOOTH_S = 0.04
+
+
+def smoothed_speed(t: np.ndarray, pos: np.ndarray, smooth_s: float = REST_SMOOTH_S) -> np.ndarray:
+    """Speed (m/s) at each sample of positions low-pass filtered with a Gaussian in time.
+
+    Works on irregular sampling: every sample's filtered position is the Gaussian-weighted
+    mean of the samples within three standard deviations of it.
+    """
+    t = np.asarray(t, dtype=float)
+    pos = np.asarray(pos, dtype=float)
+    if smooth_s > 0.0:
+        lo = np.searchsorted(t, t - 3.0 * smooth_s)
+        hi = np.searchsorted(t, t + 3.0 * smooth_s, side='right')
+        filtered = np.empty_like(pos)
+        for i in range(t.size):
+            w = np.exp(-0.5 * ((t[lo[i]:hi[i]] - t[i]) / smooth_s) ** 2)
+            filtered[i] = w @ pos[lo[i]:hi[i]] / w.sum()
+        pos = filtered
+    return np.linalg.norm(np.gradient(pos, t, axis=0), axis=1)
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -72,6 +96,34 @@ class Trajectory:
     def shifted_to_zero(self) -> Trajectory:
         """Return the same samples with time measured from the first sample."""
         return Trajectory(self.t - self.t[0], self.pos, self.vel, self.pen)
+
+    def trim_rest(
+        self, rest_speed: float = REST_SPEED, smooth_s: float = REST_SMOOTH_S
+    ) -> Trajectory:
+        """Return the moving part: the still head and tail dropped (the rest rule).
+
+        Speed is taken from positions low-pass filtered with a Gaussian of ``smooth_s``
+        seconds (so hand tremor at rest does not count as motion); the samples from the last
+        one before the speed first exceeds ``rest_speed`` to the first one after it last
+        does are kept. A trajectory that never moves keeps its first sample only.
+        """
+        if len(self) < 3:
+            return self
+        speed = smoothed_speed(self.t, self.pos, smooth_s)
+        moving = np.flatnonzero(speed > rest_speed)
+        if moving.size == 0:
+            return self[0:1]
+        return self[max(moving[0] - 1, 0): min(moving[-1] + 2, len(self))]
+
+    def __getitem__(self, index: slice) -> Trajectory:
+        """Return samples ``index`` (a slice) as a new trajectory."""
+        if not isinstance(index, slice):
+            raise TypeError('trajectories are sliced with a slice')
+        return Trajectory(
+            self.t[index], self.pos[index],
+            None if self.vel is None else self.vel[index],
+            None if self.pen is None else self.pen[index],
+        )
 
     def resample(self, rate_hz: float) -> Trajectory:
         """Linear interpolation onto a uniform grid from the first sample at ``rate_hz``.

@@ -43,3 +43,16 @@ def test_npz_round_trip(tmp_path: Path) -> None:
 def test_invalid_trajectories_are_rejected(t, pos, message) -> None:
     with pytest.raises(ValueError, match=message):
         Trajectory(t, pos)
+
+
+def test_trim_rest_drops_still_head_and_tail_but_not_tremor_at_rest() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 3.0, 0.01)
+    x = np.clip((t - 1.0) / 1.0, 0.0, 1.0) * 0.03  # rest 1 s, move 30 mm in 1 s, rest 1 s
+    tremor = 0.0002 * np.sin(2 * np.pi * 10 * t) + rng.normal(0, 2e-5, t.size)
+    traj = Trajectory(t, np.column_stack([x + tremor, tremor, np.zeros_like(t)]))
+    moving = traj.trim_rest()
+    assert moving.t[0] == pytest.approx(1.0, abs=0.08)
+    assert moving.t[-1] == pytest.approx(2.0, abs=0.08)
+    still = Trajectory(t, np.column_stack([tremor, tremor, tremor]))
+    assert len(still.trim_rest()) == 1

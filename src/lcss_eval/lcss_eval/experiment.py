@@ -27,8 +27,8 @@ import time
 
 import numpy as np
 
+from haptic_teleop.graph import Graph, GraphError
 from lcss_eval import report as rep
-from lcss_eval.graph import Graph, GraphError
 from lcss_eval.metrics import trim_rest
 from lcss_eval.trajectory_io import load_trajectory, save_npz
 
@@ -397,6 +397,10 @@ class Experiment:
         seq, _ = self.topics.state('/omni/state')
         hand = self.graph.trigger('/omni_device/start')
         if learner is not None:
+            # The learned skill starts with the motion; the novice first lowers the pen.
+            # Start the guiding skill when the novice's hand starts to move, so guidance
+            # leads the hand along the path instead of dragging it through its approach.
+            time.sleep(novice_approach_s(letter))
             self.run_skill(limit)
         self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
         self.graph.trigger('/bag_recorder/stop')
@@ -446,6 +450,13 @@ class Experiment:
         p.say(f'finished; wrote {", ".join(str(w.relative_to(self.out)) for w in written[:2])}'
               f' and {len(written) - 2} figures in {self.out}')
         return 0
+
+
+def novice_approach_s(letter: str) -> float:
+    """Seconds from /omni_device/start until the simulated novice's hand starts writing."""
+    from haptic_teleop.hands import NoviceHand
+
+    return float(NoviceHand(letter, NOVICE_SEED).template.trim_rest().t[0])
 
 
 def _raw_bytes(bag: Path) -> int:

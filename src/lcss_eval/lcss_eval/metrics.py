@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from haptic_teleop.trajectory import Trajectory
+
 #: The default reporting protocol (issue 6): threshold and window fractions, threshold floor.
 PROTOCOL_FRACTIONS = (0.05, 0.025)
 DELTA_FLOOR_M = 0.001
@@ -106,22 +108,16 @@ def resample(
     raise ValueError(f'unknown resample mode {mode!r}; one of {RESAMPLE_MODES}')
 
 
-def trim_rest(t: np.ndarray, xyz: np.ndarray, tol: float = 5e-4
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Drop the resting head and tail: samples within ``tol`` of the first or last position.
+def trim_rest(t: np.ndarray, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the resting head and tail with the project's rest rule (see Trajectory.trim_rest).
 
-    One resting sample is kept at each end, so the motion starts and ends where it did.
+    Rest is a speed below 5 mm/s after a 40 ms Gaussian low-pass, so a pen hovering with
+    tremor before or after writing is not part of the writing; one resting sample is kept at
+    each end.
     """
     t, xyz = as_txyz((t, xyz))
-    away_first = np.flatnonzero(np.linalg.norm(xyz - xyz[0], axis=1) > tol)
-    away_last = np.flatnonzero(np.linalg.norm(xyz - xyz[-1], axis=1) > tol)
-    if len(away_first) == 0:
-        return t[:1], xyz[:1]
-    lo = max(0, away_first[0] - 1)
-    hi = min(len(t), away_last[-1] + 2) if len(away_last) else len(t)
-    if hi - lo < 2:  # the motion never left both ends' neighbourhoods: keep it all
-        return t, xyz
-    return t[lo:hi], xyz[lo:hi]
+    moving = Trajectory(t, xyz).trim_rest()
+    return moving.t, moving.pos
 
 
 def _match_rows(
@@ -282,6 +278,8 @@ def score(
 ) -> dict[str, float]:
     """Score ``candidate`` against ``expert`` with the default reporting protocol.
 
+    The resting head and tail of both are dropped first (:func:`trim_rest`): how long a pen
+    hovers before it starts writing is not part of the writing.
     Both trajectories are resampled (``'time'``: a uniform ``rate_hz`` clock on each
     trajectory's own time; other modes: the expert's sample count). LCSS uses the per-axis
     threshold of :func:`protocol_delta` and the window of :func:`protocol_window`, at 5 %
@@ -292,8 +290,8 @@ def score(
     Frechet distance and ``endpoint_error_m`` the distance between the last samples of the
     raw trajectories.
     """
-    te, xe = as_txyz(expert, rate_hz)
-    tc, xc = as_txyz(candidate, rate_hz)
+    te, xe = trim_rest(*as_txyz(expert, rate_hz))
+    tc, xc = trim_rest(*as_txyz(candidate, rate_hz))
     count = len(resample(te, xe, 'time', rate_hz)[0])
     _, ye = resample(te, xe, resample_mode, rate_hz, n=count)
     _, yc = resample(tc, xc, resample_mode, rate_hz, n=count)

@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
+from haptic_teleop.graph import param_arg
 from lcss_eval.experiment import parse_args
-from lcss_eval.graph import param_arg
 
 
 def test_arguments_and_parameter_rendering():

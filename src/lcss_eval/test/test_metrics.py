@@ -183,12 +183,17 @@ def test_lcss_properties(a, b, window, delta):
 
 
 def test_trim_rest_keeps_the_motion_and_one_resting_sample_each_side():
-    t = np.arange(10.0)
-    x = np.array([0, 0, 0, 1, 2, 3, 3, 3, 3, 3], dtype=float) * 1e-3
+    t = np.arange(0.0, 3.0, 0.01)
+    x = np.clip(t - 1.0, 0.0, 1.0) * 0.03  # still 1 s, 30 mm in 1 s, still 1 s
     tt, xyz = metrics.trim_rest(t, np.column_stack([x, 0 * x, 0 * x]))
-    np.testing.assert_array_equal(tt, [2, 3, 4, 5])
-    still = metrics.trim_rest(t, np.zeros((10, 3)))
+    assert tt[0] == pytest.approx(1.0, abs=0.08) and tt[-1] == pytest.approx(2.0, abs=0.08)
+    still = metrics.trim_rest(t, np.zeros((t.size, 3)))
     assert len(still[0]) == 1
-    # a wiggle within tol of the end point everywhere (an arm that barely moved): kept whole
-    wiggle = np.array([[0.0, 0, 0], [0.8e-3, 0, 0], [0.4e-3, 0, 0]])
-    np.testing.assert_array_equal(metrics.trim_rest(t[:3], wiggle)[0], t[:3])
+
+
+def test_score_ignores_how_long_the_pen_hovered_first():
+    t = np.arange(0.0, 2.0, 0.01)
+    path = np.column_stack([0.02 * np.sin(np.pi * t), 0.02 * np.cos(np.pi * t), 0 * t])
+    hover = np.repeat(path[:1], 50, axis=0)
+    late = (np.arange(250) * 0.01, np.vstack([hover, path]))
+    assert metrics.score((t, path), late)['lcss_5'] > 0.97
