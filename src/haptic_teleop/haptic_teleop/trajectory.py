@@ -103,17 +103,24 @@ class Trajectory:
         """Return the moving part: the still head and tail dropped (the rest rule).
 
         Speed is taken from positions low-pass filtered with a Gaussian of ``smooth_s``
-        seconds (so hand tremor at rest does not count as motion); the samples from the last
-        one before the speed first exceeds ``rest_speed`` to the first one after it last
-        does are kept. A trajectory that never moves keeps its first sample only.
+        seconds, so tremor at rest does not count as motion. The motion is found where the
+        speed first and last exceeds a tenth of its peak (so a small settling blip before a
+        hover is not mistaken for the start) and is extended outward to where the speed drops
+        to ``rest_speed``; one resting sample is kept at each end. A trajectory that never
+        exceeds ``rest_speed`` keeps its first sample only.
         """
         if len(self) < 3:
             return self
         speed = smoothed_speed(self.t, self.pos, smooth_s)
-        moving = np.flatnonzero(speed > rest_speed)
-        if moving.size == 0:
+        if speed.max() <= rest_speed:
             return self[0:1]
-        return self[max(moving[0] - 1, 0): min(moving[-1] + 2, len(self))]
+        fast = np.flatnonzero(speed > max(rest_speed, 0.1 * speed.max()))
+        still = np.flatnonzero(speed <= rest_speed)
+        before = still[still < fast[0]]
+        after = still[still > fast[-1]]
+        first = before[-1] if before.size else 0
+        last = after[0] if after.size else len(self) - 1
+        return self[first: last + 1]
 
     def __getitem__(self, index: slice) -> Trajectory:
         """Return samples ``index`` (a slice) as a new trajectory."""

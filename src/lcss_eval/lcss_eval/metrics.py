@@ -290,8 +290,9 @@ def score(
     Frechet distance and ``endpoint_error_m`` the distance between the last samples of the
     raw trajectories.
     """
-    te, xe = trim_rest(*as_txyz(expert, rate_hz))
-    tc, xc = trim_rest(*as_txyz(candidate, rate_hz))
+    raw_expert, raw_candidate = as_txyz(expert, rate_hz), as_txyz(candidate, rate_hz)
+    te, xe = trim_rest(*raw_expert)
+    tc, xc = trim_rest(*raw_candidate)
     count = len(resample(te, xe, 'time', rate_hz)[0])
     _, ye = resample(te, xe, resample_mode, rate_hz, n=count)
     _, yc = resample(tc, xc, resample_mode, rate_hz, n=count)
@@ -302,5 +303,5 @@ def score(
         result[key] = matched / len(ye)
     result['dtw'] = dtw(ye, yc) / max(len(ye), len(yc))
     result['frechet'] = frechet(ye, yc)
-    result['endpoint_error_m'] = endpoint_error(xe, xc)
+    result['endpoint_error_m'] = endpoint_error(raw_expert[1], raw_candidate[1])
     return result
