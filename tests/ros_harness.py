@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from haptic_teleop.graph import claim_domain
+from haptic_teleop.graph import CLIENT_SETTLE_S, claim_domain
 
 _domain_lock_file = None
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -216,6 +216,7 @@ class RosGraph:
         """Wait for a service and return a client for it."""
         client = self.node.create_client(srv_type, service)
         self.wait_until(client.service_is_ready, timeout, f'service {service}')
+        time.sleep(CLIENT_SETTLE_S)  # let the server discover this client's response reader
         return client
 
     def call(self, service: str, srv_type, request=None, timeout: float = 60.0):

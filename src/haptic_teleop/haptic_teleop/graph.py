@@ -23,6 +23,8 @@ from typing import Any, TextIO
 
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
 BIN = Path(sys.prefix) / 'bin'
+#: Pause after a new service client first sees its server (s); see :meth:`Graph.client`.
+CLIENT_SETTLE_S = 0.3
 
 
 class GraphError(RuntimeError):
@@ -67,6 +69,7 @@ class Graph:
                                                     'ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                     'AMENT_PREFIX_PATH')})
         self.procs: dict[str, subprocess.Popen] = {}
+        self._clients: dict[tuple, Any] = {}
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
@@ -150,9 +153,20 @@ class Graph:
             time.sleep(0.02)
 
     def client(self, srv_type, service: str, timeout: float = 30.0):
-        """Return a ready client of ``service``."""
-        client = self.node.create_client(srv_type, service)
-        self.wait(client.service_is_ready, timeout, f'service {service}')
+        """Return a ready client of ``service`` (one per service, kept for the whole run).
+
+        Whenever the service has to be waited for (a new client, or a server that was
+        restarted) the client waits a moment more after it appears: ``service_is_ready`` only
+        says this side discovered the server, and a request sent before the server has
+        discovered the client's response reader gets its response dropped.
+        """
+        key = (srv_type, service)
+        if key not in self._clients:
+            self._clients[key] = self.node.create_client(srv_type, service)
+        client = self._clients[key]
+        if not client.service_is_ready():  # new client, or a restarted server
+            self.wait(client.service_is_ready, timeout, f'service {service}')
+            time.sleep(CLIENT_SETTLE_S)
         return client
 
     def call(self, srv_type, service: str, request=None, timeout: float = 60.0):
@@ -160,7 +174,6 @@ class Graph:
         client = self.client(srv_type, service)
         future = client.call_async(request if request is not None else srv_type.Request())
         self.wait(future.done, timeout, f'the response of {service}')
-        self.node.destroy_client(client)
         return future.result()
 
     def trigger(self, service: str, timeout: float = 60.0) -> dict | str:
