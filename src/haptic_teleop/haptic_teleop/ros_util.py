@@ -48,22 +48,16 @@ def declare_float(
 ) -> float:
     """Declare a double parameter limited to [low, high] and return its value."""
     descriptor = ParameterDescriptor(
-        type=ParameterType.PARAMETER_DOUBLE,
-        description=description,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-    )
+        type=ParameterType.PARAMETER_DOUBLE, description=description,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
     return float(node.declare_parameter(name, float(default), descriptor).value)
 
 
-def declare_int(
-    node: Node, name: str, default: int, low: int, high: int, description: str
-) -> int:
+def declare_int(node: Node, name: str, default: int, low: int, high: int, description: str) -> int:
     """Declare an integer parameter limited to [low, high] and return its value."""
     descriptor = ParameterDescriptor(
-        type=ParameterType.PARAMETER_INTEGER,
-        description=description,
-        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
-    )
+        type=ParameterType.PARAMETER_INTEGER, description=description,
+        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)])
     return int(node.declare_parameter(name, int(default), descriptor).value)
 
 
