@@ -19,10 +19,12 @@ setup(
     zip_safe=False,
     maintainer='Skill Transfer Maintainers',
     maintainer_email='skill-transfer@example.org',
-    description='NN and epsilon-SVR skill learners trained from recorded bags, with a 100 Hz command stream.',
+    description=('NN and epsilon-SVR skill learners trained from recorded bags, '
+                 'with a 100 Hz command stream.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'skill_learner_node = skill_learner.learner_node:main',
         ],
     },
 )

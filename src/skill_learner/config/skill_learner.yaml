@@ -1,0 +1,15 @@
+skill_learner:
+  ros__parameters:
+    learner: svr            # nn | svr
+    use_time: true          # normalised timestep input
+    bag_paths: ['expert_3_1']
+    skill: '3'
+    search: fast            # fast | exhaustive (SVR)
+    kernel: rbf             # rbf | linear (SVR)
+    model_root: models
+    data_root: bags
+    n_jobs: 2
+    nn_threads: 1
+    seed: 0
+    rate: 100.0
+    stale_timeout: 0.1

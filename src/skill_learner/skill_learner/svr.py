@@ -1,0 +1,261 @@
+"""SVRSkill: one LIBSVM epsilon-SVR per axis, C and gamma chosen by k-fold CV MSE.
+
+The search runs over exponents of 2 in [-10, 10]: ``search='exhaustive'`` evaluates the full
+21 x 21 grid (21 values of C for the linear kernel), ``search='fast'`` a coarse grid (every
+4th exponent) followed by the full-resolution neighbourhoods (+-2) of the ``refine_top`` best
+coarse points.
+Cross-validation is done here with svm_train / svm_predict on the folds (LIBSVM's own -v
+mode prints to stdout even with -q), one joblib task per (axis, gamma) row, so any joblib
+backend (loky, Ray, Dask) can run it. The training rows are every ``path_stride``-th sample
+of the demos themselves plus ``aug_samples`` rows of the augmented copies (thinning the
+stacked set evenly would thin the on-path samples that define the letter); with ``epsilon``
+they bound the number of support vectors and so the model size. The search runs on
+``search_samples`` of them with the looser stopping tolerance ``search_tol`` (LIBSVM -e),
+the final models with LIBSVM's default 1e-3.
+Per-tick prediction evaluates the kernel expansion in numpy from the support vectors of the
+(saved and reloaded) LIBSVM models.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+from typing import Any
+
+from joblib import Parallel, delayed
+from libsvm.svmutil import svm_load_model, svm_predict, svm_problem, svm_save_model, svm_train
+import numpy as np
+from scipy import sparse
+
+from skill_learner.base import SkillEstimator
+
+
+def _single_threaded_openmp() -> None:
+    """Run LIBSVM's OpenMP loops on one thread (parallelism comes from joblib workers).
+
+    The LIBSVM wheel links libgomp; on a loaded machine its spinning worker threads made a
+    0.3 ms svm_predict take 0.2 s. Tiny problems gain nothing from threads anyway.
+    """
+    try:
+        ctypes.CDLL('libgomp.so.1').omp_set_num_threads(1)
+    except (OSError, AttributeError):
+        pass
+
+
+_single_threaded_openmp()
+EXPONENTS = np.arange(-10, 11)
+KERNELS = {'linear': 0, 'rbf': 2}
+AXES = 'xyz'
+
+
+def _problem(X: np.ndarray, y: np.ndarray) -> svm_problem:
+    return svm_problem(np.ascontiguousarray(y, dtype=float), sparse.csr_matrix(X))
+
+
+def _options(kernel: str, c_exp: float, g_exp: float, epsilon: float, tol: float = 1e-3) -> str:
+    opts = f'-s 3 -t {KERNELS[kernel]} -c {2.0 ** c_exp!r} -p {epsilon!r} -e {tol!r} -q'
+    return opts + (f' -g {2.0 ** g_exp!r}' if kernel == 'rbf' else '')
+
+
+def cv_row(
+    X: np.ndarray, y: np.ndarray, folds: np.ndarray, kernel: str, g_exp: float,
+    c_exps: list[float], epsilon: float, tol: float,
+) -> list[float]:
+    """K-fold CV MSE of every C in ``c_exps`` at one gamma (one joblib task)."""
+    k = int(folds.max()) + 1
+    problems = [(_problem(X[folds != f], y[folds != f]), X[folds == f], y[folds == f])
+                for f in range(k)]
+    out = []
+    for c_exp in c_exps:
+        sq = 0.0
+        for prob, Xv, yv in problems:
+            model = svm_train(prob, _options(kernel, c_exp, g_exp, epsilon, tol))
+            pred, _, _ = svm_predict(yv, sparse.csr_matrix(Xv), model, '-q')
+            sq += float(np.sum((np.asarray(pred) - yv) ** 2))
+        out.append(sq / y.size)
+    return out
+
+
+class SVRSkill(SkillEstimator):
+    """Per-axis epsilon-SVR (LIBSVM) with a parallel cross-validated grid search."""
+
+    learner = 'svr'
+
+    def __init__(
+        self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.05,
+        path_stride: int = 3, aug_samples: int = 100, search_samples: int = 300,
+        search_tol: float = 0.01, refine_top: int = 2,
+        n_jobs: int = 2, **common: Any,
+    ) -> None:
+        """Search and sample settings; ``common`` goes to :class:`SkillEstimator`."""
+        super().__init__(**common)
+        self.kernel = kernel
+        self.search = search
+        self.folds = folds
+        self.epsilon = epsilon
+        self.aug_samples = aug_samples
+        self.search_samples = search_samples
+        self.search_tol = search_tol
+        self.refine_top = refine_top
+        self.path_stride = path_stride
+        self.n_jobs = n_jobs
+
+    # search ----------------------------------------------------------------------
+    def _evaluate(self, X, Y, folds, points: list[tuple[int, float, float]], cache: dict):
+        """CV MSE of (axis, c_exp, g_exp) points not yet in ``cache``, in parallel by row."""
+        rows: dict[tuple[int, float], list[float]] = {}
+        for axis, c_exp, g_exp in points:
+            if (axis, c_exp, g_exp) not in cache:
+                rows.setdefault((axis, g_exp), []).append(c_exp)
+        keys = list(rows)
+        results = Parallel(n_jobs=self.n_jobs)(
+            delayed(cv_row)(X, Y[:, a], folds, self.kernel, g, rows[(a, g)], self.epsilon,
+                            self.search_tol)
+            for a, g in keys
+        )
+        for (axis, g_exp), mses in zip(keys, results):
+            for c_exp, mse in zip(rows[(axis, g_exp)], mses):
+                cache[(axis, c_exp, g_exp)] = mse
+        self._report('svr_search', len(cache) / self._grid_size(Y.shape[1]),
+                     evaluated=len(cache))
+
+    def _grid_size(self, n_axes: int) -> int:
+        return n_axes * EXPONENTS.size * (EXPONENTS.size if self.kernel == 'rbf' else 1)
+
+    def _best(self, cache: dict, axis: int) -> tuple[float, float, float]:
+        mse, c_exp, g_exp = min((m, c, g) for (a, c, g), m in cache.items() if a == axis)
+        return c_exp, g_exp, mse
+
+    def search_grid(self, Xs: np.ndarray, Ys: np.ndarray) -> tuple[list[tuple], int]:
+        """Best (c_exp, g_exp, cv_mse) per axis and the number of grid points evaluated."""
+        if self.kernel not in KERNELS:
+            raise ValueError(f'unknown kernel {self.kernel!r}; use one of {sorted(KERNELS)}')
+        if self.search not in ('fast', 'exhaustive'):
+            raise ValueError(f'unknown search {self.search!r}; use fast or exhaustive')
+        rng = np.random.default_rng(self.seed)
+        folds = rng.permutation(np.arange(Xs.shape[0]) % self.folds)
+        gammas = EXPONENTS if self.kernel == 'rbf' else np.array([0])
+        axes = range(Ys.shape[1])
+        cache: dict = {}
+        if self.search == 'exhaustive':
+            grid = [(a, int(c), int(g)) for a in axes for c in EXPONENTS for g in gammas]
+            self._evaluate(Xs, Ys, folds, grid, cache)
+        else:
+            coarse_c = EXPONENTS[::4]
+            coarse_g = gammas[::4] if self.kernel == 'rbf' else gammas
+            grid = [(a, int(c), int(g)) for a in axes for c in coarse_c for g in coarse_g]
+            self._evaluate(Xs, Ys, folds, grid, cache)
+            fine = set()
+            for a in axes:
+                ranked = sorted((m, c, g) for (ax, c, g), m in cache.items() if ax == a)
+                for _, c0, g0 in ranked[: self.refine_top]:
+                    for c in range(max(-10, c0 - 2), min(10, c0 + 2) + 1):
+                        for g in (range(max(-10, g0 - 2), min(10, g0 + 2) + 1)
+                                  if self.kernel == 'rbf' else [0]):
+                            fine.add((a, c, g))
+            fine = sorted(fine)
+            self._evaluate(Xs, Ys, folds, fine, cache)
+        return [self._best(cache, a) for a in axes], len(cache)
+
+    # fit / predict -----------------------------------------------------------------
+    @staticmethod
+    def _subsample(n: int, count: int) -> np.ndarray:
+        if n <= count:
+            return np.arange(n)
+        if count <= 0:
+            return np.arange(0)
+        return np.unique(np.linspace(0, n - 1, count).round().astype(int))
+
+    def _rows(self, n: int) -> np.ndarray:
+        """Training rows: every ``path_stride``-th on-path sample plus ``aug_samples`` others.
+
+        The demo's own samples (and the rest after it) come first in the training set; the
+        augmented copies after them are thinned evenly to ``aug_samples`` rows.
+        """
+        on_path = np.arange(0, self.n_on_path_, max(1, int(self.path_stride)))
+        extra = self._subsample(n - self.n_on_path_, int(self.aug_samples))
+        return np.concatenate([on_path, self.n_on_path_ + extra])
+
+    def _fit_scaled(self, Xs: np.ndarray, Ys: np.ndarray) -> None:
+        rows = self._rows(Xs.shape[0])
+        Xs, Ys = Xs[rows], Ys[rows]
+        search = self._subsample(Xs.shape[0], self.search_samples)
+        best, evaluated = self.search_grid(Xs[search], Ys[search])
+        self.best_ = [{'axis': AXES[a], 'log2_C': c, 'log2_gamma': g, 'C': 2.0 ** c,
+                       'gamma': 2.0 ** g if self.kernel == 'rbf' else None, 'cv_mse': m}
+                      for a, (c, g, m) in enumerate(best)]
+        self.evaluated_ = evaluated
+        self.models_ = [svm_train(_problem(Xs, Ys[:, a]), _options(self.kernel, c, g,
+                                                                    self.epsilon))
+                        for a, (c, g, _) in enumerate(best)]
+        self._extract()
+
+    def _extract(self) -> None:
+        """Support vectors, coefficients, rho and gamma of each axis model for numpy."""
+        self.sv_, self.coef_, self.rho_, self.gamma_ = [], [], [], []
+        n_features = self.n_features
+        for model in self.models_:
+            svs = model.get_SV()
+            dense = np.zeros((len(svs), n_features))
+            for i, sv in enumerate(svs):
+                for index, value in sv.items():
+                    if 1 <= index <= n_features:
+                        dense[i, index - 1] = value
+            coef = np.array([c[0] for c in model.get_sv_coef()])
+            self.sv_.append(dense)
+            self.coef_.append(coef)
+            self.rho_.append(float(model.rho[0]))
+            self.gamma_.append(float(model.param.gamma))
+        self.w_ = [coef @ sv for coef, sv in zip(self.coef_, self.sv_)]
+        # All axes' support vectors stacked: one kernel evaluation per tick for 3 axes.
+        self.stack_sv_ = np.vstack(self.sv_)
+        self.stack_sq_ = np.sum(self.stack_sv_ ** 2, axis=1)
+        self.stack_gamma_ = np.concatenate(
+            [np.full(len(c), g) for c, g in zip(self.coef_, self.gamma_)])
+        self.stack_coef_ = np.zeros((len(self.stack_sq_), len(self.sv_)))
+        first = 0
+        for a, coef in enumerate(self.coef_):
+            self.stack_coef_[first: first + len(coef), a] = coef
+            first += len(coef)
+        self.stack_rho_ = np.array(self.rho_)
+        self.stack_w_ = np.column_stack(self.w_) if self.w_ else np.zeros((n_features, 0))
+
+    def _predict_scaled(self, Xs: np.ndarray) -> np.ndarray:
+        if self.kernel == 'linear':
+            return Xs @ self.stack_w_ - self.stack_rho_
+        d2 = np.sum(Xs * Xs, axis=1)[:, None] + self.stack_sq_ - 2.0 * Xs @ self.stack_sv_.T
+        kernel = np.exp(-self.stack_gamma_ * np.maximum(d2, 0.0))
+        return kernel @ self.stack_coef_ - self.stack_rho_
+
+    def predict_libsvm(self, X: np.ndarray) -> np.ndarray:
+        """Predict like :meth:`predict`, but through LIBSVM's own svm_predict (slow)."""
+        Xs = sparse.csr_matrix(self.scaler_x_.transform(np.atleast_2d(X)))
+        out = np.column_stack([
+            svm_predict(np.zeros(Xs.shape[0]), Xs, model, '-q')[0] for model in self.models_
+        ])
+        return self.scaler_y_.inverse_transform(out)
+
+    # persistence -------------------------------------------------------------------
+    def _save_model(self, directory: Path) -> list[str]:
+        names = [f'axis_{axis}.model' for axis in AXES[: len(self.models_)]]
+        for name, model in zip(names, self.models_):
+            svm_save_model(str(directory / name), model)
+        self.models_ = [svm_load_model(str(directory / name)) for name in names]
+        self._extract()
+        return names
+
+    def _load_model(self, directory: Path, meta: dict) -> None:
+        self.models_ = []
+        for name in meta['files']:
+            path = directory / name
+            if not path.is_file():
+                raise FileNotFoundError(f'missing LIBSVM model file {path}')
+            self.models_.append(svm_load_model(str(path)))
+        self.best_ = meta.get('best', [])
+        self.evaluated_ = int(meta.get('evaluated', 0))
+        self._extract()
+
+    def _model_info(self) -> dict:
+        return {'best': self.best_, 'evaluated': self.evaluated_,
+                'n_sv': [int(sv.shape[0]) for sv in self.sv_],
+                'cv_error': float(np.mean([b['cv_mse'] for b in self.best_]))}

@@ -1,0 +1,121 @@
+"""skill_learner node over DDS: ~/train refuses bad input and trains on a good bag; streaming."""
+
+import json
+import time
+
+from geometry_msgs.msg import PoseStamped, TwistStamped
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from haptic_teleop import bag_io
+from haptic_teleop.demo_import import demo_records
+from haptic_teleop.handwriting import expert_trajectory
+from haptic_teleop.workspace import default_map
+
+
+def write_bags(root):
+    records = demo_records(expert_trajectory('3', 1), default_map(), 10**18, 100.0)
+    bag_io.write_bag(root / 'good', records)
+    bag_io.write_bag(root / 'no_arm', [r for r in records if not r.topic.startswith('/arm')])
+    arm = [r for r in records if r.topic.startswith('/arm/ee')]
+    bag_io.write_bag(root / 'one', arm[:2])
+    nan_records = list(records)
+    first_pose = [k for k, r in enumerate(records) if r.topic == '/arm/ee_pose'][100]
+    nan_records[first_pose] = record_with_nan(records[first_pose])
+    bag_io.write_bag(root / 'nan', nan_records)
+
+
+def record_with_nan(record):
+    msg = bag_io.deserialize(record.data, record.msgtype)
+    msg.pose.position.x = float('nan')
+    return bag_io.Record(record.topic, record.msgtype, record.t_ns,
+                         bag_io.serialize(msg, record.msgtype))
+
+
+def set_params(graph, **values):
+    request = SetParameters.Request()
+    for name, value in values.items():
+        if isinstance(value, bool):
+            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+        elif isinstance(value, list):
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
+                                string_array_value=value)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        request.parameters.append(Parameter(name=name, value=pv))
+    result = graph.call('/skill_learner/set_parameters', SetParameters, request)
+    assert all(r.successful for r in result.results), result
+
+
+@pytest.mark.ros
+def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
+    bags = tmp_path / 'bags'
+    bags.mkdir()
+    write_bags(bags)
+    (tmp_path / 'outside').mkdir()
+    models = tmp_path / 'models'
+    ros_graph.start('arm_sim_node', name='arm')
+    node = ros_graph.start('skill_learner_node', params={
+        'learner': 'nn', 'skill': '3', 'data_root': str(bags), 'model_root': str(models),
+        'bag_paths': ['good'], 'stale_timeout': 0.5,  # the shared test machine is slow
+    }, name='learner')
+    ros_graph.wait_for_service('/skill_learner/train', Trigger, timeout=180)
+    states = ros_graph.subscribe('/skill/state', String, qos=10)
+    progress = ros_graph.subscribe('/skill/progress', String)
+    train = '/skill_learner/train'
+
+    for params, reason in [
+        ({'bag_paths': ['../outside']}, 'outside the data root'),
+        ({'bag_paths': ['missing']}, 'does not exist'),
+        ({'bag_paths': ['good'], 'learner': 'knn'}, 'unknown learner'),
+        ({'learner': 'nn', 'bag_paths': ['no_arm']}, '/arm/ee_pose'),
+        ({'bag_paths': ['one']}, 'need at least'),
+        ({'bag_paths': ['nan']}, 'NaN'),
+    ]:
+        set_params(ros_graph, **params)
+        response = ros_graph.call(train, Trigger, timeout=120)
+        assert not response.success and reason in response.message, response.message
+        assert node.alive()
+    assert not (models / '3' / 'nn').exists()
+
+    response = ros_graph.call('/skill_learner/start', Trigger)
+    assert not response.success and 'no model' in response.message
+
+    set_params(ros_graph, bag_paths=['good'])
+    response = ros_graph.call(train, Trigger, timeout=300)
+    assert response.success, response.message
+    summary = json.loads(response.message)
+    assert summary['learner'] == 'nn' and summary['demos'] == 1
+    assert 0 < summary['model_bytes'] < 4096 and summary['training_time_s'] > 0
+    assert all(h in (4, 8, 12, 16) for h in summary['hidden'])
+    meta = json.loads((models / '3' / 'nn' / 'metadata.json').read_text())
+    assert meta['data_sha256'] and meta['model_bytes'] == summary['model_bytes']
+    assert any(json.loads(m.data)['stage'] == 'nn' for m in progress)
+
+    set_params(ros_graph, bag_paths=['nan'])
+    assert not ros_graph.call(train, Trigger, timeout=120).success
+    assert json.loads((models / '3' / 'nn' / 'metadata.json').read_text()) == meta
+    assert ros_graph.call('/skill_learner/load', Trigger).success
+
+    ros_graph.wait_for_topic('/arm/ee_pose')
+    cmds = ros_graph.subscribe('/arm/cmd_vel', TwistStamped)
+    targets = ros_graph.subscribe('/skill/target', PoseStamped)
+    seen = len(states)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        response = ros_graph.call('/skill_learner/start', Trigger)
+        if response.success:
+            break
+        time.sleep(0.2)
+    assert response.success, response.message
+    ros_graph.wait_until(
+        lambda: any(json.loads(m.data)['state'] in ('finished', 'error') for m in states[seen:]),
+        30, 'skill end')
+    final = json.loads(states[-1].data)
+    assert final['state'] == 'finished', final
+    duration = summary['duration_s']
+    assert len(cmds) > 0.6 * duration * 100 and len(targets) > 0.6 * duration * 100
+    assert all(c.header.frame_id == 'arm_base' for c in cmds)

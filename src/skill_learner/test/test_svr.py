@@ -1,0 +1,61 @@
+"""SVRSkill: numpy kernel expansion equals LIBSVM, fast search close to exhaustive, files."""
+
+from libsvm.svmutil import svm_load_model
+import numpy as np
+import pytest
+
+from skill_learner.svr import SVRSkill
+
+
+@pytest.fixture(scope='module')
+def fitted(demo_3):
+    return SVRSkill(path_stride=4, aug_samples=60, folds=3, n_jobs=1, seed=2).fit([demo_3])
+
+
+@pytest.mark.parametrize('kernel', ['rbf', 'linear'])
+def test_numpy_prediction_equals_libsvm(tmp_path, demo_3, fitted, kernel):
+    model = fitted if kernel == 'rbf' else SVRSkill(
+        kernel='linear', path_stride=6, aug_samples=40, folds=3, n_jobs=1).fit([demo_3])
+    model.save(tmp_path)
+    X = model.scaler_x_.inverse_transform(np.random.default_rng(1).uniform(-1.2, 1.2, (64, 7)))
+    assert np.max(np.abs(model.predict(X) - model.predict_libsvm(X))) < 1e-9
+    loaded = SVRSkill.load(tmp_path)
+    assert np.max(np.abs(loaded.predict(X) - model.predict_libsvm(X))) < 1e-9
+
+
+def test_model_files_are_native_libsvm(tmp_path, fitted):
+    meta = fitted.save(tmp_path)
+    assert meta['files'] == ['axis_x.model', 'axis_y.model', 'axis_z.model']
+    for name, n_sv in zip(meta['files'], meta['n_sv']):
+        text = (tmp_path / name).read_text()
+        assert text.startswith('svm_type epsilon_svr')
+        assert svm_load_model(str(tmp_path / name)).get_nr_sv() == n_sv > 0
+    assert meta['model_bytes'] == sum((tmp_path / n).stat().st_size for n in meta['files'])
+
+
+def test_fit_uses_the_searched_optimum(fitted):
+    assert fitted.evaluated_ < 3 * 21 * 21 / 2
+    for best in fitted.best_:
+        assert -10 <= best['log2_C'] <= 10 and -10 <= best['log2_gamma'] <= 10
+        assert best['cv_mse'] < 0.05  # scaled targets in [-1, 1]
+
+
+def test_fast_search_within_5_percent_of_exhaustive():
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1, 1, (60, 3))
+    y = np.column_stack([np.sin(2.5 * X[:, 0]) * X[:, 1], np.tanh(3 * X[:, 2])])
+    y = y + 0.02 * rng.standard_normal(y.shape)
+    fast, n_fast = SVRSkill(search='fast', folds=3, epsilon=0.02, n_jobs=2).search_grid(X, y)
+    full, n_full = SVRSkill(search='exhaustive', folds=3, epsilon=0.02,
+                            n_jobs=2).search_grid(X, y)
+    assert n_full == 2 * 21 * 21 and n_fast < n_full / 3
+    for (_, _, mse_fast), (_, _, mse_full) in zip(fast, full):
+        assert mse_full <= mse_fast <= 1.05 * mse_full
+
+
+def test_bad_search_settings_raise():
+    X, y = np.zeros((10, 2)), np.zeros((10, 1))
+    with pytest.raises(ValueError, match='kernel'):
+        SVRSkill(kernel='poly').search_grid(X, y)
+    with pytest.raises(ValueError, match='search'):
+        SVRSkill(search='random').search_grid(X, y)

@@ -1,0 +1,51 @@
+"""Closed-loop quality of the skill learners on the shipped expert '3' bag (uses lcss_eval).
+
+Lives at the root (not in src/skill_learner/test) because lcss_eval depends on skill_learner:
+a test dependency the other way round would be a cycle for colcon. Both learners with their
+default (time input on) configuration are trained on ``bags/expert_3_1``, and their rollouts
+from the expert's start and from starts perturbed by 10 % of the letter size are scored with
+the default protocol against the demo's raw positions over the span the skill learned.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from haptic_teleop.bag_io import read_trajectory
+from haptic_teleop.trajectory import Trajectory
+from lcss_eval.metrics import score
+from skill_learner.nn import NNSkill
+from skill_learner.policy import SkillPolicy, rollout
+from skill_learner.svr import SVRSkill
+
+BAG = Path(__file__).resolve().parents[1] / 'bags' / 'expert_3_1'
+#: Measured LCSS (5 %) from the expert start: SVR 0.90, NN 0.91; floors leave a margin.
+FLOORS = {'svr': 0.85, 'nn': 0.85}
+
+
+@pytest.fixture(scope='module')
+def demo():
+    if not BAG.exists():
+        pytest.skip(f'{BAG} not shipped')
+    return read_trajectory(BAG)
+
+
+@pytest.mark.parametrize('learner', ['svr', 'nn'])
+def test_rollout_writes_the_3_from_expert_and_perturbed_starts(demo, learner):
+    model = (SVRSkill(n_jobs=2) if learner == 'svr' else NNSkill()).fit([demo])
+    ref = model.reference(demo)
+    expert = Trajectory(np.arange(len(ref)) / model.rate_hz, ref)
+    policy = SkillPolicy(model)
+    rng = np.random.default_rng(7)
+    starts = [ref[0]]
+    for _ in range(2):
+        d = rng.normal(size=3)
+        starts.append(ref[0] + d / np.linalg.norm(d) * 0.1 * model.size_)
+    for k, start in enumerate(starts):
+        traj = rollout(policy, start)
+        result = score(expert, traj)
+        floor = FLOORS[learner] - (0.05 if k else 0.0)
+        assert result['lcss_5'] >= floor, (k, result)
+        assert np.linalg.norm(traj.pos[-1] - demo.pos[-1]) < 0.002, (k, result)
+        assert traj.duration <= policy.duration + 0.011
