@@ -11,6 +11,7 @@ why. Streaming ends when the skill ends, on ~/stop, or when the arm status goes 
 
 from __future__ import annotations
 
+from collections import deque
 import json
 from pathlib import Path
 import tempfile
@@ -22,6 +23,7 @@ import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.task import Future
+from rclpy.time import Time
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -55,6 +57,10 @@ class SkillLearnerNode(Node):
         ros_util.declare_int(self, 'n_jobs', 2, 1, 64, 'Parallel jobs of the SVR search.')
         ros_util.declare_int(self, 'nn_threads', 1, 1, 16, 'torch threads of NN training.')
         ros_util.declare_int(self, 'seed', 0, 0, 2**31 - 1, 'Seed of augmentation and init.')
+        ros_util.declare_bool(
+            self, 'lead_compensation', True,
+            'Feed the field the position predicted for when the command acts (Smith '
+            'predictor over the commands sent after the arm status was measured).')
         self.rate = ros_util.declare_float(self, 'rate', 100.0, 10.0, 1000.0,
                                            'Command stream rate (Hz).')
         self.stale_s = ros_util.declare_float(
@@ -80,6 +86,8 @@ class SkillLearnerNode(Node):
         # the SIGINT handler only when that wait returns: wake up a few times a second.
         self.create_timer(0.2, lambda: None)
         self.pose: PoseStamped | None = None
+        #: (stamp, velocity) of the last commands, for the lead compensation.
+        self._sent: deque[tuple[float, np.ndarray]] = deque(maxlen=10)
         self.twist: TwistStamped | None = None
         self.policy: SkillPolicy | None = None
         self.model_info: dict = {}
@@ -249,6 +257,7 @@ class SkillLearnerNode(Node):
             response.success, response.message = False, problem
             return response
         self.policy.reset()
+        self._sent.clear()
         self.t_start = self.get_clock().now().nanoseconds * 1e-9
         self.timer = self.create_timer(1.0 / self.rate, self._tick)
         self._publish_state('running', 'streaming the skill', **self.model_info)
@@ -288,8 +297,12 @@ class SkillLearnerNode(Node):
             # Ended, not failed: a diverging field is a (bad) result to be scored.
             self._halt('finished', f'skill stopped after {t:.2f} s: it left the letter region')
             return
+        if self.get_parameter('lead_compensation').value:
+            measured_at = Time.from_msg(self.pose.header.stamp).nanoseconds * 1e-9
+            pos = self.policy.lead_compensated(pos, measured_at, self._sent)
         vel = self.policy.step(pos, linear_of(self.twist), t)
         stamp = now.to_msg()
+        self._sent.append((now.nanoseconds * 1e-9, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))
         self.target_pub.publish(pose_msg(stamp, FRAME, self.policy.target(pos, vel)))
 

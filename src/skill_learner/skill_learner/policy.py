@@ -69,6 +69,21 @@ class SkillPolicy:
         pos = np.asarray(pos, dtype=float)
         return bool(np.any(pos < self.region[0]) or np.any(pos > self.region[1]))
 
+    def lead_compensated(
+        self, pos: np.ndarray, status_stamp_s: float, sent: list[tuple[float, np.ndarray]]
+    ) -> np.ndarray:
+        """Where the arm will be when the next command acts (a Smith predictor).
+
+        ``pos`` was measured at ``status_stamp_s``; ``sent`` holds (stamp, velocity) of the
+        commands already sent. Those sent after the measurement have not moved the arm in it
+        yet, and each moves it for one control period. Feeding the learned field this
+        prediction instead of the stale measurement keeps a stiff field stable when the
+        status-to-actuation delay is one or two control periods.
+        """
+        pending = [vel for stamp, vel in sent if stamp > status_stamp_s]
+        return np.asarray(pos, dtype=float) + self.dt * np.sum(pending, axis=0) if pending \
+            else np.asarray(pos, dtype=float)
+
     def target(self, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Next target point of a command ``vel`` issued at ``pos``."""
         return np.asarray(pos, dtype=float) + self.dt * np.asarray(vel, dtype=float)
