@@ -376,6 +376,10 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
         restarted = time.time()
         ros_graph.start('omni_device_node', params={'hand': 'none'}, name='omni2')
         ros_graph.wait_until(lambda: len(poses) > n_poses + 10, 30, 'the restarted device')
+        # the ramp begins once guidance sees the new device (late on a loaded machine): wait
+        # for it, then for a whole ramp after it
+        ros_graph.wait_until(lambda: any(stamp_s(f) > restarted and norm3(f.wrench.force) > 0.05
+                                         for f in list(forces)), 30, 'guidance to resume')
         time.sleep(ramp_in + 0.5)
     finally:
         timer.cancel()
