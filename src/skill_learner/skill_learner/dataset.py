@@ -257,7 +257,9 @@ def build_dataset(demos: Sequence[object], config: AugmentConfig) -> SkillData:
     rng = np.random.default_rng(config.seed)
     ends = np.array([p[-1] for p in prepared])
     end = ends.mean(axis=0)
-    durations = [(p.shape[0] - 1) * dt for p in prepared]
+    # Every demo's time input is on the first demo's clock (aligned_time), so the skill
+    # lasts as long as that reference demo, not the mean of the demos.
+    reference_steps = len(prepared[0]) - 1
     every = np.vstack(prepared)
     size = max(float(np.max(np.ptp(every[:, :2], axis=0))), 1e-3)
     vmax = float(np.max([np.max(np.abs(np.diff(p, axis=0))) for p in prepared]) * config.rate_hz)
@@ -275,7 +277,7 @@ def build_dataset(demos: Sequence[object], config: AugmentConfig) -> SkillData:
         if hold > 0:
             rest = np.repeat(p[-1:], hold + 1, axis=0)
             Xh, Yh = _features(rest, config.rate_hz, None if tau is None
-                               else 1.0 + np.arange(hold + 1) / (len(p) - 1))
+                               else 1.0 + np.arange(hold + 1) / reference_steps)
             xs.append(Xh[1:])
             ys.append(Yh[1:])
             lengths[-1] += len(Xh) - 1
@@ -302,6 +304,6 @@ def build_dataset(demos: Sequence[object], config: AugmentConfig) -> SkillData:
     for p in prepared:
         digest.update(np.ascontiguousarray(p).tobytes())
     return SkillData(
-        X=X, Y=Y, duration=float(np.mean(durations)), start=np.mean([p[0] for p in prepared], 0),
+        X=X, Y=Y, duration=reference_steps * dt, start=np.mean([p[0] for p in prepared], 0),
         end=end, size=size, sha256=digest.hexdigest(), n_demo_samples=int(X0.shape[0]),
     )

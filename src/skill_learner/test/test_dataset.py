@@ -141,3 +141,15 @@ def test_aligned_time_maps_a_slower_demo_onto_the_reference_clock():
     tau = aligned_time(reference, demo)
     assert tau[0] < 0.03 and tau[-1] == 1.0 and np.all(np.diff(tau) >= 0.0)
     assert np.max(np.abs(tau - slow)) < 0.02  # the demo's own progress along the path
+
+
+def test_two_demos_take_the_reference_demos_duration_and_clock():
+    """The time input of every demo is on the first demo's clock, so is the duration."""
+    config = AugmentConfig(copies=0, hold_s=0.1)
+    data = build_dataset([line_demo(move_s=1.0), line_demo(move_s=1.5)], config)
+    reference = prepare_demo(line_demo(move_s=1.0), config.rate_hz, config.rest_speed,
+                             config.smooth_s, config.rest_radius)
+    assert data.duration == pytest.approx((len(reference) - 1) / config.rate_hz)
+    hold_tau = data.X[data.X[:, 6] > 1.0, 6]
+    steps = np.rint((hold_tau - 1.0) * (len(reference) - 1))
+    assert np.allclose(hold_tau, 1.0 + steps / (len(reference) - 1))  # one tick each
