@@ -379,7 +379,16 @@ class WritingArmSim:
     @property
     def ink(self) -> np.ndarray:
         """Ink points laid on the paper, shape (N, 3), arm_base (z = paper top)."""
-        return np.array(self._ink).reshape(-1, 3)
+        return self.ink_since(0)
+
+    @property
+    def ink_count(self) -> int:
+        """Number of ink points laid since the last reset."""
+        return len(self._ink)
+
+    def ink_since(self, first: int) -> np.ndarray:
+        """Ink points from index ``first`` on, shape (N - first, 3) (cost of the new ones)."""
+        return np.array(self._ink[first:]).reshape(-1, 3)
 
     def set_joint_positions(self, q: Sequence[float]) -> ArmState:
         """Teleport the joints to ``q`` (rad) at rest without touching the ink."""

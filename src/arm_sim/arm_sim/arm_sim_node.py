@@ -18,6 +18,7 @@ from geometry_msgs.msg import Point, PoseStamped, TwistStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, ColorRGBA
 from std_srvs.srv import Trigger
@@ -39,6 +40,11 @@ from haptic_teleop.paths import resolve_inside
 FRAME = 'arm_base'
 #: A tick may catch up at most this much lost wall time (s); beyond that time is dropped.
 MAX_CATCH_UP = 0.1
+#: /arm/ink keeps this many chunks for late joiners (transient local): at the default 2 Hz,
+#: over 8 minutes of continuous writing since the last reset.
+INK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Tick costs kept for the shutdown summary (the last 100 s at 100 Hz).
 STATS_TICKS = 10_000
 #: Warnings about bad input or overruns are throttled to one per this period (s).
@@ -87,7 +93,8 @@ class ArmSimNode(Node):
                                  home=self._home(), contact_tolerance=tolerance)
         self._command: tuple[object, np.ndarray] | None = None
         self._moving = False
-        self._ink_count = -1
+        self._ink_sent = 0
+        self._ink_chunk = 0
         self._ticks = 0
         self._last_warning: dict[str, float] = {}
         self._overruns = 0
@@ -102,12 +109,12 @@ class ArmSimNode(Node):
         self.twist_pub = self.create_publisher(TwistStamped, '/arm/ee_twist',
                                                ros_util.STREAM_QOS)
         self.contact_pub = self.create_publisher(Bool, '/arm/pen_contact', ros_util.STREAM_QOS)
-        self.ink_pub = self.create_publisher(Marker, '/arm/ink', ros_util.LATCHED_QOS)
+        self.ink_pub = self.create_publisher(Marker, '/arm/ink', INK_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/save_ink', self._on_save_ink)
         self.create_timer(self.period, self._on_tick)
         self.create_timer(1.0 / ink_rate, self._publish_ink)
-        self._publish_ink()
+        self._clear_ink_markers()
         self.get_logger().info(
             f'arm_sim ready: {self.rate:.0f} Hz, max speed {self.max_speed} m/s, home tip '
             f'{np.round(self.sim.state().tip_position, 4).tolist()} in {FRAME}')
@@ -205,22 +212,39 @@ class ArmSimNode(Node):
         self.twist_pub.publish(twist)
         self.contact_pub.publish(Bool(data=bool(state.contact)))
 
-    def _publish_ink(self) -> None:
-        ink = self.sim.ink
-        if len(ink) == self._ink_count:
-            return
-        self._ink_count = len(ink)
+    def _ink_marker(self, action: int) -> Marker:
         marker = Marker()
         marker.header.stamp = self.get_clock().now().to_msg()
         marker.header.frame_id = FRAME
         marker.ns = 'ink'
+        marker.action = action
+        return marker
+
+    def _publish_ink(self) -> None:
+        """Publish the ink laid since the last update as the next chunk (its own id).
+
+        Each update costs only its new points, so a long session does not stall the 100 Hz
+        tick; viewers keep every chunk, and late joiners get the history from INK_QOS.
+        """
+        count = self.sim.ink_count
+        if count == self._ink_sent:
+            return
+        new = self.sim.ink_since(self._ink_sent)
+        self._ink_sent = count
+        marker = self._ink_marker(Marker.ADD)
+        marker.id = self._ink_chunk
+        self._ink_chunk += 1
         marker.type = Marker.POINTS
-        marker.action = Marker.ADD
         marker.pose.orientation.w = 1.0
         marker.scale.x = marker.scale.y = 0.001
         marker.color = ColorRGBA(r=0.05, g=0.1, b=0.55, a=1.0)
-        marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in ink]
+        marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in new]
         self.ink_pub.publish(marker)
+
+    def _clear_ink_markers(self) -> None:
+        """Tell viewers to drop every ink chunk (start-up and reset)."""
+        self._ink_sent = self._ink_chunk = 0
+        self.ink_pub.publish(self._ink_marker(Marker.DELETEALL))
 
     # services -------------------------------------------------------------------------
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
@@ -231,7 +255,7 @@ class ArmSimNode(Node):
             return response
         self._command = None
         self._moving = False
-        self._publish_ink()
+        self._clear_ink_markers()
         response.success = True
         response.message = json.dumps({
             'home_joint_positions': state.q.tolist(),

@@ -15,6 +15,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 from arm_sim.arm_model import HOME_TIP, PAPER_TOP_Z
+from arm_sim.arm_sim_node import INK_QOS
 
 pytestmark = pytest.mark.ros
 
@@ -119,6 +120,17 @@ def set_ink_path(ros_graph, path: str) -> None:
     assert result.results[0].successful
 
 
+def inked(markers: list[Marker]) -> np.ndarray:
+    """Return the ink a viewer shows: the points of every chunk since the last DELETEALL."""
+    shown: list[tuple[float, float, float]] = []
+    for marker in markers:
+        if marker.action == Marker.DELETEALL:
+            shown.clear()
+        else:
+            shown.extend((p.x, p.y, p.z) for p in marker.points)
+    return np.array(shown).reshape(-1, 3)
+
+
 def test_pen_down_inks_save_ink_and_reset(ros_graph, arm, tmp_path) -> None:
     proc, publisher, poses, _, contacts = arm
     ink = ros_graph.subscribe('/arm/ink', Marker)
@@ -126,9 +138,10 @@ def test_pen_down_inks_save_ink_and_reset(ros_graph, arm, tmp_path) -> None:
     assert position(poses[-1])[2] == pytest.approx(PAPER_TOP_Z, abs=3e-4)
     assert contacts[-1].data
     send(ros_graph, publisher, (0.04, 0.0, -0.01), 0.5)  # a 20 mm stroke
-    ros_graph.wait_until(lambda: ink and len(ink[-1].points) > 40, 5, 'ink marker')
-    marker = ink[-1]
-    assert marker.type == Marker.POINTS and marker.header.frame_id == 'arm_base'
+    ros_graph.wait_until(lambda: len(inked(ink)) > 40, 5, 'ink markers')
+    chunks = [m for m in ink if m.action == Marker.ADD]
+    assert all(m.type == Marker.POINTS and m.header.frame_id == 'arm_base' for m in chunks)
+    assert len({m.id for m in chunks}) == len(chunks)  # every chunk keeps its own id
     set_ink_path(ros_graph, '../outside.npy')
     refused = ros_graph.call('/arm_sim/save_ink', Trigger)
     assert not refused.success and 'outside the data root' in refused.message
@@ -139,6 +152,10 @@ def test_pen_down_inks_save_ink_and_reset(ros_graph, arm, tmp_path) -> None:
     points = np.load(info['path'], allow_pickle=False)
     assert info['path'] == str(tmp_path / 'data' / 'trials' / 'stroke.npy')
     assert points.shape == (info['points'], 3) and info['points'] > 40
+    ros_graph.wait_until(lambda: len(inked(ink)) == info['points'], 5, 'all ink published')
+    assert np.allclose(inked(ink), points)
+    late = ros_graph.subscribe('/arm/ink', Marker, INK_QOS)  # a viewer started late
+    ros_graph.wait_until(lambda: len(inked(late)) == len(points), 5, 'ink history')
     assert np.allclose(points[:, 2], PAPER_TOP_Z)
     assert np.ptp(points[:, 0]) == pytest.approx(0.02, abs=0.004)
     reset = ros_graph.call('/arm_sim/reset', Trigger)
@@ -146,5 +163,6 @@ def test_pen_down_inks_save_ink_and_reset(ros_graph, arm, tmp_path) -> None:
     assert json.loads(reset.message)['tip_position'] == pytest.approx(HOME_TIP, abs=1e-4)
     time.sleep(0.2)
     assert np.linalg.norm(position(poses[-1]) - HOME_TIP) < 1e-4
-    ros_graph.wait_until(lambda: len(ink[-1].points) == 0, 5, 'cleared ink marker')
+    ros_graph.wait_until(lambda: ink[-1].action == Marker.DELETEALL, 5, 'ink cleared')
+    assert len(inked(ink)) == 0
     assert proc.alive()
