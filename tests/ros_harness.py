@@ -175,9 +175,10 @@ class RosGraph:
         if self._node is None:
             import rclpy
             from rclpy.executors import SingleThreadedExecutor
+            from rclpy.signals import SignalHandlerOptions
 
             self._context = rclpy.Context()
-            rclpy.init(context=self._context)
+            rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
             self._node = rclpy.create_node('test_client', context=self._context)
             self._executor = SingleThreadedExecutor(context=self._context)
             self._executor.add_node(self._node)

@@ -106,8 +106,7 @@ def test_bad_bags_are_refused_nodes_keep_serving_and_the_model_is_untouched(ros_
                                                         bag_paths=[bag]))
         answer = trigger(ros_graph, f'{SVC["learner"]}/train')
         assert not answer.success and reason in answer.message, (name, answer.message)
-        if name != 'too_short':  # a failure inside fit() does not name the bag (see report)
-            assert name in answer.message, answer.message  # the reason names the bag
+        assert name in answer.message, answer.message  # the reason names the bag
         assert set_parameters(ros_graph, 'bag_player', bag_path=bag)[0].successful
         answer = trigger(ros_graph, f'{SVC["player"]}/play')
         # the player replays any topic of any type: a bag of /omni/* topics or one with a

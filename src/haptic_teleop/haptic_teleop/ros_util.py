@@ -6,6 +6,7 @@ rule, the QoS profiles of the topic contract and a uniform ``main`` for node exe
 
 from collections.abc import Callable, Sequence
 import math
+import os
 import signal
 import sys
 import traceback
@@ -18,8 +19,10 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 import rclpy
+from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -151,6 +154,28 @@ def all_finite(values: Sequence[float]) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+#: Environment variable choosing the executor of every node: ``events`` (default) or
+#: ``single`` (rclpy's SingleThreadedExecutor, the fallback).
+EXECUTOR_ENV = 'HAPTIC_EXECUTOR'
+
+
+def make_executor(context: Context | None = None, coroutines: bool = False) -> Executor:
+    """Return the executor a node spins on (see :data:`EXECUTOR_ENV`).
+
+    rclpy's EventsExecutor (``rclpy.experimental``, C++ event queue and timers) halves the
+    CPU of a 100 Hz node against the SingleThreadedExecutor, which rebuilds its wait set in
+    Python on every spin, and fires timers on time (scripts/bench_loop.py measures both).
+    In Jazzy it runs neither coroutine callbacks nor guard conditions: a node that awaits in
+    a callback (``coroutines``) gets the SingleThreadedExecutor.
+    """
+    choice = 'single' if coroutines else os.environ.get(EXECUTOR_ENV, 'events')
+    if choice == 'events':
+        return EventsExecutor(context=context)
+    if choice == 'single':
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
+
+
 def _raise_keyboard_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
@@ -159,13 +184,15 @@ def run_node(
     node_factory: Callable[[], Node],
     args: Sequence[str] | None = None,
     on_shutdown: Callable[[Node], None] | None = None,
+    coroutines: bool = False,
 ) -> int:
     """Create a node, spin it on a single-threaded executor and shut down cleanly.
 
     SIGINT and SIGTERM stop the spin while the context is still valid, so ``on_shutdown``
     can still publish (guidance sends an explicit zero force) before the node is destroyed.
     A node whose construction fails (for example an out-of-range parameter) logs the reason
-    and the process exits with status 2.
+    and the process exits with status 2. ``coroutines``: the node has ``async`` callbacks
+    (see :func:`make_executor`).
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
@@ -174,7 +201,7 @@ def run_node(
     status = 0
     try:
         node = node_factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor(coroutines=coroutines)
         executor.add_node(node)
         while rclpy.ok():
             # Bounded waits return to the interpreter, so SIGINT is seen even by a node

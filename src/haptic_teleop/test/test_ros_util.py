@@ -41,3 +41,23 @@ def test_choice_and_frozen_parameters(node) -> None:
     result = node.set_parameters([Parameter('rate', value=200)])[0]
     assert not result.successful and 'start-up only' in result.reason
     assert node.get_parameter('rate').value == 100
+
+
+def test_executor_choice(monkeypatch) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        monkeypatch.delenv(ros_util.EXECUTOR_ENV, raising=False)
+        default = ros_util.make_executor(context)
+        assert type(default).__name__ == 'EventsExecutor'
+        assert isinstance(ros_util.make_executor(context, coroutines=True),
+                          SingleThreadedExecutor)
+        monkeypatch.setenv(ros_util.EXECUTOR_ENV, 'single')
+        assert isinstance(ros_util.make_executor(context), SingleThreadedExecutor)
+        monkeypatch.setenv(ros_util.EXECUTOR_ENV, 'multi')
+        with pytest.raises(ValueError, match='expected events or single'):
+            ros_util.make_executor(context)
+    finally:
+        rclpy.try_shutdown(context=context)

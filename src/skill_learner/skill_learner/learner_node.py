@@ -193,7 +193,9 @@ class SkillLearnerNode(Node):
                     summary[key] = meta[key]
             future.set_result((True, summary, model))
         except Exception as error:  # the node must survive any failure of a training run
-            future.set_result((False, f'{type(error).__name__}: {error}', None))
+            names = ', '.join(bag.name for bag in req['bags'])
+            future.set_result((False, f'training on {names} failed: '
+                                      f'{type(error).__name__}: {error}', None))
         finally:
             self._wake.trigger()
 
@@ -314,7 +316,8 @@ class SkillLearnerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``skill_learner_node``."""
-    return ros_util.run_node(SkillLearnerNode, args, on_shutdown=lambda n: n.shutdown())
+    return ros_util.run_node(SkillLearnerNode, args, on_shutdown=lambda n: n.shutdown(),
+                             coroutines=True)  # ~/train awaits its worker thread
 
 
 if __name__ == '__main__':
