@@ -12,6 +12,12 @@ measures, from the message stamps:
 - the 1 kHz servo-tick deviation of guidance (its /guidance/servo_stats, per-second windows);
 - CPU per node process from /proc/<pid>/stat (utime + stime over the window).
 
+It measures each configuration of ``--configs`` in turn, side by side in one run:
+``single`` (every node on rclpy's SingleThreadedExecutor), ``events`` (the default
+EventsExecutor) and ``events+rt`` (as a lab machine runs a haptic loop: the 100 Hz chain,
+arm_sim and the command source, under SCHED_FIFO 40 and guidance's servo thread under 50,
+like the Omni driver's servo thread; skipped without CAP_SYS_NICE).
+
 Prints a table and writes bench_loop.json to ``--out``. Targets: period p99 <= 1 ms,
 latency p99 <= 5 ms, >= 99 % of servo ticks within 0.5 ms.
 """
@@ -21,6 +27,7 @@ from __future__ import annotations
 import argparse
 import bisect
 import json
+import math
 import os
 from pathlib import Path
 import shutil
@@ -33,8 +40,13 @@ import time
 
 import numpy as np
 
+from haptic_teleop.ros_util import EXECUTOR_ENV
+
 VENV_BIN = Path(sys.prefix) / 'bin'
 TARGETS = {'period_p99_ms': 1.0, 'latency_p99_ms': 5.0, 'servo_within_fraction': 0.99}
+#: Measured configurations: (executor of every node, SCHED_FIFO priority of the 100 Hz chain;
+#: guidance's servo thread gets that + 10, 0 = normal scheduling).
+CONFIGS = {'single': ('single', 0), 'events': ('events', 0), 'events+rt': ('events', 40)}
 
 
 # --------------------------------------------------------------------------------------
@@ -118,12 +130,13 @@ class Probe:
         from geometry_msgs.msg import PoseStamped, TwistStamped
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
         from haptic_teleop.ros_util import STREAM_QOS
 
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('bench_loop_probe', context=self.context)
         self.recording = False
         self.cmd_stamps: list[float] = []
@@ -133,6 +146,7 @@ class Probe:
         self.node.create_subscription(TwistStamped, '/arm/cmd_vel', self._on_cmd, STREAM_QOS)
         self.node.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, STREAM_QOS)
         self.node.create_subscription(String, '/guidance/servo_stats', self._on_stats, 10)
+        # Not the EventsExecutor: this client adds entities while it spins in a thread.
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -195,6 +209,7 @@ def analyse(probe: Probe) -> dict:
     cmd = np.array(probe.cmd_stamps)
     periods = np.diff(cmd)
     period_dev_ms = np.abs(periods - 0.01) * 1e3
+    status_periods = np.diff(np.sort(probe.pose_stamps))
     poses = sorted(probe.pose_stamps)
     latency_ms = []
     for stamp in cmd:
@@ -208,6 +223,11 @@ def analyse(probe: Probe) -> dict:
         'commands': int(cmd.size),
         'period_mean_ms': float(np.mean(periods) * 1e3) if periods.size else float('nan'),
         'period_deviation_ms': _percentiles(period_dev_ms),
+        # Commands follow the arm status: its own period, and the gaps (> 1.5 periods) of
+        # both streams tell a late or missing status from a late command.
+        'status_period_deviation_ms': _percentiles(np.abs(status_periods - 0.01) * 1e3),
+        'gaps': {'commands': int(np.sum(periods > 0.015)),
+                 'status': int(np.sum(status_periods > 0.015))},
         'latency_ms': _percentiles(latency_ms),
         'servo': {
             'ticks': int(ticks),
@@ -231,17 +251,32 @@ def write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-def run_benchmark(args: argparse.Namespace) -> dict:
-    """Start the graph, measure for ``args.seconds`` and stop it."""
+def rt_permitted() -> bool:
+    """Whether this user may give a process SCHED_FIFO priority (CAP_SYS_NICE or root)."""
+    probe = 'import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))'
+    return subprocess.run([sys.executable, '-c', probe], capture_output=True).returncode == 0
+
+
+def _fifo(priority: int):
+    """Return a Popen ``preexec_fn`` that runs the child under SCHED_FIFO ``priority``."""
+    if priority <= 0:
+        return None
+    return lambda: os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+
+
+def run_benchmark(args: argparse.Namespace, config: str) -> dict:
+    """Start the graph in ``config`` (see :data:`CONFIGS`), measure and stop it."""
+    executor, rt_priority = CONFIGS[config]
     os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
-    logdir = Path(tempfile.mkdtemp(prefix='bench_loop_'))
+    os.environ[EXECUTOR_ENV] = executor
+    logdir = Path(tempfile.mkdtemp(prefix=f'bench_loop_{config}_'))
     specs = {
         'omni_device': _command('omni_device_node', {'hand': 'novice', 'glyph': args.glyph}),
         'arm_sim': _command('arm_sim_node'),
-        'guidance': _command('guidance_node', {'mode': 'active',
-                                               'servo_priority': args.servo_priority}),
+        'guidance': _command('guidance_node', {'mode': 'active', 'servo_priority':
+                                               rt_priority + 10 if rt_priority else 0}),
     }
     if args.learner_params:
         specs['skill_learner'] = _command('skill_learner_node',
@@ -254,8 +289,12 @@ def run_benchmark(args: argparse.Namespace) -> dict:
     try:
         for name, cmd in specs.items():
             with open(logdir / f'{name}.log', 'wb') as log:
-                procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                               stdin=subprocess.DEVNULL)
+                # The 100 Hz chain (arm status -> command) runs under SCHED_FIFO in the
+                # real-time configuration; guidance raises only its servo thread.
+                chain = name in ('arm_sim', 'skill_learner', 'commander')
+                procs[name] = subprocess.Popen(
+                    cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                    preexec_fn=_fifo(rt_priority if chain else 0))
         probe = Probe()
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline:
@@ -285,7 +324,7 @@ def run_benchmark(args: argparse.Namespace) -> dict:
                       command_source='skill_learner_node' if args.learner_params
                       else 'bench commander (event-driven on /arm/ee_pose)',
                       cores=os.cpu_count(), load_average=os.getloadavg(),
-                      servo_priority=args.servo_priority)
+                      executor=executor, rt_priority=rt_priority)
         return result
     finally:
         for proc in reversed(list(procs.values())):
@@ -300,43 +339,58 @@ def run_benchmark(args: argparse.Namespace) -> dict:
             probe.close()
 
 
-def print_table(result: dict) -> None:
-    """Print the measured figures against the targets."""
-    period, latency, servo = (result['period_deviation_ms'], result['latency_ms'],
-                              result['servo'])
-    rows = [
-        ('100 Hz command period |dev| (ms)', f'{period["p50"]:.3f}', f'{period["p99"]:.3f}',
-         f'{period["max"]:.3f}', f'p99 <= {TARGETS["period_p99_ms"]}'),
-        ('status-to-command latency (ms)', f'{latency["p50"]:.3f}', f'{latency["p99"]:.3f}',
-         f'{latency["max"]:.3f}', f'p99 <= {TARGETS["latency_p99_ms"]}'),
-        ('1 kHz servo tick |dev| (ms)', f'{servo["window_p50_ms_median"]:.3f}',
-         f'{servo["window_p99_ms_max"]:.3f}', f'{servo["max_ms"]:.3f}',
-         f'{100 * servo["within_0_5ms_fraction"]:.2f} % within 0.5 ms (target >= 99 %)'),
-    ]
-    print(f'{"measure":36s} {"p50":>8s} {"p99":>8s} {"max":>8s}  target / result')
-    for row in rows:
-        print(f'{row[0]:36s} {row[1]:>8s} {row[2]:>8s} {row[3]:>8s}  {row[4]}')
-    print(f'commands {result["commands"]}, servo ticks {servo["ticks"]}, '
-          f'{result["seconds"]:.1f} s, load {result["load_average"][0]:.2f} '
-          f'on {result["cores"]} cores')
-    print('CPU per node (fraction of one core):')
-    for name, value in result['cpu_fraction_of_core'].items():
-        print(f'  {name:16s} {value:6.3f}')
-    for key, ok in result['pass'].items():
-        print(f'  {key:24s} {"PASS" if ok else "FAIL"}')
+def passes(result: dict) -> dict[str, bool]:
+    """Which targets one configuration's measurement meets."""
+    return {
+        'period_p99': result['period_deviation_ms']['p99'] <= TARGETS['period_p99_ms'],
+        'latency_p99': result['latency_ms']['p99'] <= TARGETS['latency_p99_ms'],
+        'servo_within': result['servo']['within_0_5ms_fraction']
+        >= TARGETS['servo_within_fraction'],
+    }
+
+
+def print_table(results: dict[str, dict]) -> None:
+    """Print the measured figures of every configuration side by side with the targets."""
+    names = list(results)
+    rows = [('100 Hz command period |dev| p99 (ms)',
+             lambda r: r['period_deviation_ms']['p99'], f'<= {TARGETS["period_p99_ms"]}'),
+            ('100 Hz command period |dev| max (ms)',
+             lambda r: r['period_deviation_ms']['max'], ''),
+            ('status-to-command latency p99 (ms)', lambda r: r['latency_ms']['p99'],
+             f'<= {TARGETS["latency_p99_ms"]}'),
+            ('servo ticks within 0.5 ms (%)',
+             lambda r: 100 * r['servo']['within_0_5ms_fraction'],
+             f'>= {100 * TARGETS["servo_within_fraction"]:.0f}'),
+            ('servo tick |dev| max (ms)', lambda r: r['servo']['max_ms'], ''),
+            ('commands received', lambda r: r['commands'], ''),
+            ('status gaps > 15 ms', lambda r: r['gaps']['status'], '')]
+    nodes = sorted({n for r in results.values() for n in r['cpu_fraction_of_core']})
+    rows += [(f'CPU {n} (core)', lambda r, n=n: r['cpu_fraction_of_core'].get(n, math.nan), '')
+             for n in nodes]
+    print(f'{"measure":40s}' + ''.join(f'{n:>12s}' for n in names) + '  target')
+    for label, value, target in rows:
+        print(f'{label:40s}' + ''.join(f'{value(results[n]):12.3f}' for n in names)
+              + f'  {target}')
+    print('pass: ' + '; '.join(
+        f'{n}: ' + ', '.join(k for k, ok in results[n]['pass'].items() if ok) or 'none'
+        for n in names))
+    first = results[names[0]]
+    print(f'{first["seconds"]:.0f} s per configuration, load {first["load_average"][0]:.2f} '
+          f'on {first["cores"]} cores')
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--seconds', type=float, default=60.0, help='measurement window (s)')
+    parser.add_argument('--seconds', type=float, default=60.0,
+                        help='measurement window per configuration (s)')
     parser.add_argument('--warmup', type=float, default=3.0, help='settling time first (s)')
     parser.add_argument('--glyph', default='3', help='what the novice hand writes')
     parser.add_argument('--learner-params', default='',
                         help='params YAML of skill_learner_node (with a trained model); '
                              'default: the built-in command publisher')
-    parser.add_argument('--servo-priority', type=int, default=0,
-                        help="SCHED_FIFO priority of guidance's servo thread (0 = normal)")
+    parser.add_argument('--configs', nargs='+', default=list(CONFIGS), choices=list(CONFIGS),
+                        help='configurations to measure, one after the other')
     parser.add_argument('--domain', type=int, default=90 + os.getpid() % 10,
                         help='ROS_DOMAIN_ID for the run')
     parser.add_argument('--out', default='', help='directory for bench_loop.json')
@@ -346,17 +400,20 @@ def main(argv: list[str] | None = None) -> int:
         return run_command_publisher()
     if args.seconds <= 0.0:
         parser.error('--seconds must be positive')
-    result = run_benchmark(args)
-    result['targets'] = TARGETS
-    result['pass'] = {
-        'period_p99': result['period_deviation_ms']['p99'] <= TARGETS['period_p99_ms'],
-        'latency_p99': result['latency_ms']['p99'] <= TARGETS['latency_p99_ms'],
-        'servo_within': result['servo']['within_0_5ms_fraction']
-        >= TARGETS['servo_within_fraction'],
-    }
-    print_table(result)
+    configs = list(args.configs)
+    if any(CONFIGS[c][1] for c in configs) and not rt_permitted():
+        print('SCHED_FIFO is not permitted for this user (needs CAP_SYS_NICE): skipping '
+              + ', '.join(c for c in configs if CONFIGS[c][1]))
+        configs = [c for c in configs if not CONFIGS[c][1]]
+    results = {}
+    for config in configs:
+        print(f'measuring {config} ({args.seconds:.0f} s) ...', flush=True)
+        results[config] = run_benchmark(args, config)
+        results[config]['pass'] = passes(results[config])
+    print_table(results)
     if args.out:
-        write_json(Path(args.out) / 'bench_loop.json', result)
+        write_json(Path(args.out) / 'bench_loop.json',
+                   {'targets': TARGETS, 'configs': results})
         print(f'wrote {Path(args.out) / "bench_loop.json"}')
     return 0
 
