@@ -40,6 +40,7 @@ import time
 
 import numpy as np
 
+from haptic_teleop.graph import die_with_parent
 from haptic_teleop.ros_util import EXECUTOR_ENV
 
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -258,10 +259,12 @@ def rt_permitted() -> bool:
 
 
 def _fifo(priority: int):
-    """Return a Popen ``preexec_fn`` that runs the child under SCHED_FIFO ``priority``."""
-    if priority <= 0:
-        return None
-    return lambda: os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    """Return a Popen ``preexec_fn``: die with this process, under SCHED_FIFO ``priority``."""
+    def prepare() -> None:
+        die_with_parent()
+        if priority > 0:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    return prepare
 
 
 def run_benchmark(args: argparse.Namespace, config: str) -> dict:

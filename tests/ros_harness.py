@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from haptic_teleop.graph import CLIENT_SETTLE_S, claim_domain
+from haptic_teleop.graph import CLIENT_SETTLE_S, claim_domain, die_with_parent
 
 _domain_lock_file = None
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -147,9 +147,8 @@ class RosGraph:
         label = name or f'{exe}_{len(self.processes)}'
         log_path = self.workdir / f'{label}.log'
         with open(log_path, 'wb') as log:
-            popen = subprocess.Popen(
-                cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
-            )
+            popen = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, preexec_fn=die_with_parent)
         proc = NodeProcess(label, popen, log_path)
         self.processes.append(proc)
         return proc

@@ -9,6 +9,7 @@ started from the console scripts in ``sys.prefix/bin`` with ``-p name:=value`` p
 from __future__ import annotations
 
 from collections.abc import Callable
+import ctypes
 import fcntl
 import json
 import os
@@ -25,6 +26,20 @@ DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
 BIN = Path(sys.prefix) / 'bin'
 #: Pause after a new service client first sees its server (s); see :meth:`Graph.client`.
 CLIENT_SETTLE_S = 0.3
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """``preexec_fn`` of node processes: SIGTERM them when the starting process dies.
+
+    A runner killed with SIGKILL (or crashing) cannot stop its nodes; on Linux the kernel
+    then does (prctl PR_SET_PDEATHSIG), so no orphaned node keeps publishing. Elsewhere a
+    no-op.
+    """
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
 
 
 class GraphError(RuntimeError):
@@ -70,6 +85,8 @@ class Graph:
                                                     'AMENT_PREFIX_PATH')})
         self.procs: dict[str, subprocess.Popen] = {}
         self._clients: dict[tuple, Any] = {}
+        self._settled: dict[tuple, float] = {}
+        self._last_start = 0.0
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -104,8 +121,10 @@ class Graph:
             cmd += ['-p', param_arg(name, value)]
         with open(self.log_dir / f'{exe}.log', 'ab') as log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, env=self.env)
+                                    stdin=subprocess.DEVNULL, env=self.env,
+                                    preexec_fn=die_with_parent)
         self.procs[exe] = proc
+        self._last_start = time.monotonic()
         return proc
 
     def log_tail(self, exe: str, chars: int = 3000) -> str:
@@ -167,9 +186,12 @@ class Graph:
         if key not in self._clients:
             self._clients[key] = self.node.create_client(srv_type, service)
         client = self._clients[key]
-        if not client.service_is_ready():  # new client, or a restarted server
+        # A process started since this client last settled may be a restarted server that
+        # is already discovered (ready) but has not discovered the client yet.
+        if not client.service_is_ready() or self._settled.get(key, -1.0) < self._last_start:
             self.wait(client.service_is_ready, timeout, f'service {service}')
             time.sleep(CLIENT_SETTLE_S)
+            self._settled[key] = time.monotonic()
         return client
 
     def call(self, srv_type, service: str, request=None, timeout: float = 60.0):

@@ -9,6 +9,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import traceback
 
 from rcl_interfaces.msg import (
@@ -176,10 +177,6 @@ def make_executor(context: Context | None = None, coroutines: bool = False) -> E
     raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
 
 
-def _raise_keyboard_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def run_node(
     node_factory: Callable[[], Node],
     args: Sequence[str] | None = None,
@@ -195,16 +192,19 @@ def run_node(
     (see :func:`make_executor`).
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    # A signal only sets a flag: raised inside a callback, KeyboardInterrupt would be caught
+    # and logged by the executor instead of ending the spin.
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
+    signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     node = None
     status = 0
     try:
         node = node_factory()
         executor = make_executor(coroutines=coroutines)
         executor.add_node(node)
-        while rclpy.ok():
-            # Bounded waits return to the interpreter, so SIGINT is seen even by a node
+        while rclpy.ok() and not stop.is_set():
+            # Bounded waits return to the interpreter, so a signal is seen even by a node
             # that has no timer.
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
