@@ -12,8 +12,10 @@ stacked set evenly would thin the on-path samples that define the letter); with 
 they bound the number of support vectors and so the model size. The search runs on
 ``search_samples`` of them with the looser stopping tolerance ``search_tol`` (LIBSVM -e),
 the final models with LIBSVM's default 1e-3.
-Per-tick prediction evaluates the kernel expansion in numpy from the support vectors of the
-(saved and reloaded) LIBSVM models.
+Model files are LIBSVM's own format with ``sv_digits`` significant digits per support-vector
+value and ``coef_digits`` per coefficient (:func:`compact_model_file`). Per-tick prediction
+evaluates the kernel expansion in numpy from the support vectors of the saved and reloaded
+LIBSVM models, so it predicts with exactly what the files hold.
 """
 
 from __future__ import annotations
@@ -76,6 +78,23 @@ def cv_row(
     return out
 
 
+def compact_model_file(path: Path, sv_digits: int, coef_digits: int) -> None:
+    """Rewrite a LIBSVM model file with ``sv_digits`` / ``coef_digits`` significant digits.
+
+    LIBSVM writes support-vector values with 8 and coefficients with 17 significant digits;
+    the scaled features need far fewer. The file stays in LIBSVM's own format (svm-predict
+    reads it); whoever loads it predicts with exactly the values it holds.
+    """
+    header, _, body = path.read_text().partition('\nSV\n')
+    lines = []
+    for line in body.splitlines():
+        coef, *entries = line.split()
+        values = [f'{index}:{float(value):.{sv_digits}g}'
+                  for index, value in (entry.split(':') for entry in entries)]
+        lines.append(' '.join([f'{float(coef):.{coef_digits}g}', *values]))
+    path.write_text(header + '\nSV\n' + '\n'.join(lines) + '\n')
+
+
 class SVRSkill(SkillEstimator):
     """Per-axis epsilon-SVR (LIBSVM) with a parallel cross-validated grid search."""
 
@@ -84,11 +103,13 @@ class SVRSkill(SkillEstimator):
     def __init__(
         self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.05,
         path_stride: int = 3, aug_samples: int = 100, search_samples: int = 300,
-        search_tol: float = 0.01, refine_top: int = 2,
-        n_jobs: int = 2, **common: Any,
+        search_tol: float = 0.01, refine_top: int = 2, sv_digits: int = 6,
+        coef_digits: int = 8, n_jobs: int = 2, **common: Any,
     ) -> None:
-        """Search and sample settings; ``common`` goes to :class:`SkillEstimator`."""
+        """Search, sample and storage settings; ``common`` goes to :class:`SkillEstimator`."""
         super().__init__(**common)
+        self.sv_digits = sv_digits
+        self.coef_digits = coef_digits
         self.kernel = kernel
         self.search = search
         self.folds = folds
@@ -240,6 +261,7 @@ class SVRSkill(SkillEstimator):
         names = [f'axis_{axis}.model' for axis in AXES[: len(self.models_)]]
         for name, model in zip(names, self.models_):
             svm_save_model(str(directory / name), model)
+            compact_model_file(directory / name, self.sv_digits, self.coef_digits)
         self.models_ = [svm_load_model(str(directory / name)) for name in names]
         self._extract()
         return names

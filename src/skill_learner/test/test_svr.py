@@ -59,3 +59,18 @@ def test_bad_search_settings_raise():
         SVRSkill(kernel='poly').search_grid(X, y)
     with pytest.raises(ValueError, match='search'):
         SVRSkill(search='random').search_grid(X, y)
+
+
+def test_compact_files_are_smaller_and_predict_the_same(tmp_path, demo_3):
+    from libsvm.svmutil import svm_save_model
+
+    model = SVRSkill(path_stride=4, aug_samples=60, folds=3, n_jobs=1, seed=2).fit([demo_3])
+    X = model.scaler_x_.inverse_transform(np.random.default_rng(3).uniform(-1, 1, (64, 7)))
+    before = model.predict(X)  # the models as trained, full precision
+    svm_save_model(str(tmp_path / 'full.model'), model.models_[0])
+    meta = model.save(tmp_path / 'compact')
+    compact = (tmp_path / 'compact' / 'axis_x.model').stat().st_size
+    assert compact < 0.85 * (tmp_path / 'full.model').stat().st_size
+    speed = np.max(np.abs(before))
+    assert np.max(np.abs(model.predict(X) - before)) < 1e-3 * speed  # 0.1 % of top speed
+    assert meta['n_sv'] == [len(sv) for sv in model.sv_]
