@@ -12,4 +12,5 @@ omni_device:
     damping: 0.3            # N s/m
     force_limit: 3.3        # N
     start_at_glyph: true
+    writing_surface: false  # virtual paper: the stylus stays at or above z = 0
     relay_topic: /phantom/pose

@@ -62,13 +62,20 @@ class OmniDeviceNode(Node):
         start_at_glyph = ros_util.declare_bool(
             self, 'start_at_glyph', True,
             'Rest the stylus above the first stroke of glyph at start-up (else at the origin).')
+        surface = ros_util.declare_bool(
+            self, 'writing_surface', False,
+            'A virtual paper: the stylus cannot go below the pen-down plane z = 0, which the '
+            'workspace map takes onto the paper of the arm (hard wall, like the box).')
         relay_topic = ros_util.declare_str(
             self, 'relay_topic', '/phantom/pose', 'Real driver pose topic (hand=relay).')
         self.add_on_set_parameters_callback(self._check_parameters)
 
         self.box_max = np.array(half)
+        box_min = -self.box_max
+        if surface:
+            box_min[2] = 0.0
         self.sim = StylusSim(mass=mass, damping=damping, dt=1.0 / sim_rate,
-                             box_min=-self.box_max, box_max=self.box_max,
+                             box_min=box_min, box_max=self.box_max,
                              force_limit=self.force_limit)
         if start_at_glyph and self.hand_kind in ('expert', 'novice'):
             self.sim.reset(expert_trajectory(self.glyph, self.seed, rate_hz=100.0).pos[0])
@@ -110,7 +117,8 @@ class OmniDeviceNode(Node):
                 except ValueError as error:
                     return SetParametersResult(successful=False, reason=str(error))
             if param.name in ('hand', 'box_half_x', 'box_half_y', 'box_half_z', 'mass',
-                              'damping', 'sim_rate', 'publish_rate', 'relay_topic'):
+                              'damping', 'sim_rate', 'publish_rate', 'relay_topic',
+                              'writing_surface'):
                 return SetParametersResult(
                     successful=False, reason=f'{param.name} is fixed at start-up')
         return SetParametersResult(successful=True)

@@ -101,6 +101,27 @@ def test_device_force_nan_and_stale_handling(ros_graph) -> None:
 
 
 @pytest.mark.ros
+def test_writing_surface_holds_the_stylus_on_the_paper(ros_graph) -> None:
+    ros_graph.start('omni_device_node', {'hand': 'none', 'start_at_glyph': False,
+                                         'writing_surface': True, 'publish_rate': 500.0})
+    ros_graph.wait_for_topic('/omni/pose')
+    pub = ros_graph.node.create_publisher(WrenchStamped, '/omni/force', 10)
+    poses = ros_graph.subscribe('/omni/pose', PoseStamped)
+    ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 10, 'force subscriber')
+    deadline = time.monotonic() + 0.4
+    while time.monotonic() < deadline:  # pressing down and sideways
+        msg = WrenchStamped()
+        msg.header.stamp = now_stamp(ros_graph.node)
+        msg.wrench.force.x, msg.wrench.force.z = 0.5, -2.0
+        pub.publish(msg)
+        time.sleep(0.01)
+    time.sleep(0.05)
+    stamps = [p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for p in poses[-101:]]
+    assert np.median(np.diff(stamps)) == pytest.approx(0.002, abs=5e-4)  # 500 Hz
+    assert min(xyz(p)[2] for p in poses) == 0.0 and xyz(poses[-1])[0] > 0.005  # it slides
+
+
+@pytest.mark.ros
 def test_device_rejects_unknown_glyph_parameter_and_keeps_running(ros_graph) -> None:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters

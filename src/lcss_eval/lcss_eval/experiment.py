@@ -44,6 +44,11 @@ SCORE_KEYS = ('lcss_5', 'lcss_2_5', 'dtw', 'frechet', 'endpoint_error_m')
 #: /skill/state values after which a started skill has ended.
 SKILL_ENDED = {'finished', 'idle', 'error'}
 NOVICE_SEED = 1
+#: The simulated device of the novice trials: writing on a virtual paper, pose streamed at
+#: 500 Hz (as Omni drivers do) so the guidance loop over DDS is not a 100 Hz sampled one.
+DEVICE_RATE_HZ = 500.0
+NOVICE_DEVICE = {'hand': 'novice', 'seed': NOVICE_SEED, 'writing_surface': True,
+                 'publish_rate': DEVICE_RATE_HZ}
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: Attempts of a skill run that the learner aborts because the arm status went stale.
@@ -215,13 +220,20 @@ class Experiment:
         result = self.graph.trigger('/lcss_evaluator/evaluate')
         return {k: result[k] for k in SCORE_KEYS}
 
-    def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose') -> Path:
+    def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
+             window: str | None = None) -> Path:
         """Trajectory of a bag, resting head and tail trimmed, to trajectories/<l>_<role>.npz.
 
-        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. A recording
-        that lost messages (below :data:`MIN_RATE_HZ`) fails the stage.
+        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. With
+        ``window`` only the samples within that topic's first and last stamp are kept (a
+        guided trial is the time the guidance ran). A recording that lost messages (below
+        :data:`MIN_RATE_HZ`) fails the stage.
         """
         t, xyz = load_trajectory(bag, topic)
+        if window is not None:
+            span, _ = load_trajectory(bag, window)
+            inside = (t >= span[0]) & (t <= span[-1])
+            t, xyz = t[inside], xyz[inside]
         rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
         if rate < MIN_RATE_HZ:
             raise GraphError(f'{bag.name} holds {topic} at {rate:.0f} Hz (< {MIN_RATE_HZ:.0f} Hz '
@@ -388,26 +400,29 @@ class Experiment:
     def novice_trial(self, letter: str, role: str, expert: Path,
                      learner: str | None, start: np.ndarray, limit: float) -> dict:
         """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores."""
-        self.graph.start('omni_device_node', {'hand': 'novice', 'glyph': letter,
-                                              'seed': NOVICE_SEED})
+        self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter))
         if learner is not None:
             self.load_skill(letter, learner, True)
             self.reset_arm(start)
         bag = self.record(f'{letter}_{role}')
         seq, _ = self.topics.state('/omni/state')
         hand = self.graph.trigger('/omni_device/start')
-        if learner is not None:
+        if learner is None:
+            self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
+        else:
             # The learned skill starts with the motion; the novice first lowers the pen.
             # Start the guiding skill when the novice's hand starts to move, so guidance
             # leads the hand along the path instead of dragging it through its approach.
+            # As in guidance.novice_trial, the guided trial lasts as long as the guidance:
+            # the hand, led to the letter's end, is done when the field lets go.
             time.sleep(novice_approach_s(letter))
             self.run_skill(limit)
-        self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
         self.graph.trigger('/bag_recorder/stop')
         self.graph.stop('omni_device_node')
         if learner is not None:
             self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
-        scores = self.evaluate(expert, self.save(letter, role, bag, '/omni/pose'))
+        window = None if learner is None else '/skill/target'
+        scores = self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window))
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
                           f"{100 * scores['lcss_5']:.1f} % (5 %)")
         return scores
@@ -419,7 +434,7 @@ class Experiment:
         with self.progress(f"'{letter}': novice unguided"):
             unguided = self.novice_trial(letter, 'novice_unguided', expert, None, start,
                                          limit)
-        self.graph.start('guidance_node', {'mode': 'active'})
+        self.graph.start('guidance_node', guidance_params())
         for learner in self.args.learners:
             with self.progress(f"'{letter}': novice guided by {learner.upper()}"):
                 role = f'novice_guided_{learner}'
@@ -450,6 +465,15 @@ class Experiment:
         p.say(f'finished; wrote {", ".join(str(w.relative_to(self.out)) for w in written[:2])}'
               f' and {len(written) - 2} figures in {self.out}')
         return 0
+
+
+def guidance_params() -> dict:
+    """guidance_node parameters of the novice study: the gains of guidance.novice_trial."""
+    from guidance.novice_trial import TRIAL_CONFIG
+
+    return {'mode': 'active', 'stiffness': TRIAL_CONFIG.stiffness,
+            'damping': TRIAL_CONFIG.damping, 'ramp_in': TRIAL_CONFIG.ramp_in,
+            'publish_rate': DEVICE_RATE_HZ}
 
 
 def novice_approach_s(letter: str) -> float:
