@@ -109,9 +109,11 @@ def test_bad_bags_are_refused_nodes_keep_serving_and_the_model_is_untouched(ros_
         assert name in answer.message, answer.message  # the reason names the bag
         assert set_parameters(ros_graph, 'bag_player', bag_path=bag)[0].successful
         answer = trigger(ros_graph, f'{SVC["player"]}/play')
-        # the player replays any topic of any type: a bag of /omni/* topics or one with a
-        # TwistStamped under /arm/ee_pose is played as recorded (see the report)
-        if name not in ('missing_topic', 'wrong_type'):
+        # bags of other topics or of too few samples to learn from are valid bags: the player
+        # plays them; a TwistStamped under /arm/ee_pose clashes with the learner's reader
+        if name == 'wrong_type':
+            assert not answer.success and 'in the running graph' in answer.message, answer
+        elif name not in ('missing_topic', 'one_pose', 'too_short'):
             assert not answer.success and answer.message, (name, answer.message)
         else:
             assert answer.success, answer.message

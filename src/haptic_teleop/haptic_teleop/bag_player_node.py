@@ -25,6 +25,12 @@ from haptic_teleop.playback import parse_remaps, replay_offsets, restamp_cdr
 from haptic_teleop.ros_msgs import json_msg, message_class
 
 
+def _ros_type(msgtype: str) -> str:
+    """'geometry_msgs/msg/PoseStamped' as the graph names it (bags may omit the '/msg')."""
+    package, *_, name = msgtype.split('/')
+    return f'{package}/msg/{name}'
+
+
 def _has_header(cls: type) -> bool:
     fields = list(cls.get_fields_and_field_types().items())
     return bool(fields) and fields[0] == ('header', 'std_msgs/Header')
@@ -105,10 +111,15 @@ class BagPlayerNode(Node):
     def _prepare(self, records, remaps: dict[str, str]) -> list[tuple[str, object, bool, bytes]]:
         """(output topic, publisher, restamp?, data) per record; publishers made on demand."""
         restamp = bool(self._param('restamp'))
+        in_graph = dict(self.get_topic_names_and_types())
         plan = []
         for record in records:
             topic = remaps.get(record.topic, record.topic)
             cls = message_class(record.msgtype)
+            # DDS never matches endpoints of different types: the messages would vanish.
+            if topic in in_graph and _ros_type(record.msgtype) not in in_graph[topic]:
+                raise BagError(f'{topic} is {", ".join(in_graph[topic])} in the running graph, '
+                               f'the bag holds {record.msgtype}; remap it or fix the bag')
             if topic not in self.publishers_by_topic:
                 publisher = self.create_publisher(cls, topic, ros_util.STREAM_QOS)
                 self.publishers_by_topic[topic] = (publisher, _has_header(cls))

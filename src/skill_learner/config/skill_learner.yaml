@@ -11,5 +11,7 @@ skill_learner:
     n_jobs: 2
     nn_threads: 1
     seed: 0
+    lead_compensation: true   # Smith predictor over the commands in flight
+    previous_velocity: command  # command | measured (V_prev input)
     rate: 100.0
     stale_timeout: 0.1

@@ -61,6 +61,10 @@ class SkillLearnerNode(Node):
             self, 'lead_compensation', True,
             'Feed the field the position predicted for when the command acts (Smith '
             'predictor over the commands sent after the arm status was measured).')
+        ros_util.declare_choice(
+            self, 'previous_velocity', 'command', ['command', 'measured'],
+            'V_prev input of the field: the last command sent (as in training and rollouts, '
+            'where the motion is the command) or the measured /arm/ee_twist.')
         self.rate = ros_util.declare_float(self, 'rate', 100.0, 10.0, 1000.0,
                                            'Command stream rate (Hz).')
         self.stale_s = ros_util.declare_float(
@@ -93,6 +97,8 @@ class SkillLearnerNode(Node):
         self.model_info: dict = {}
         self.training = False
         self.timer = None
+        self._lead = True
+        self._vprev_measured = False
         self.t_start = 0.0
         self._last_progress = 0.0
         self._publish_state('idle', 'no skill running')
@@ -260,6 +266,9 @@ class SkillLearnerNode(Node):
             return response
         self.policy.reset()
         self._sent.clear()
+        # Read once per run: the 100 Hz tick does not look parameters up.
+        self._lead = bool(self._param('lead_compensation'))
+        self._vprev_measured = self._param('previous_velocity') == 'measured'
         self.t_start = self.get_clock().now().nanoseconds * 1e-9
         self.timer = self.create_timer(1.0 / self.rate, self._tick)
         self._publish_state('running', 'streaming the skill', **self.model_info)
@@ -299,10 +308,14 @@ class SkillLearnerNode(Node):
             # Ended, not failed: a diverging field is a (bad) result to be scored.
             self._halt('finished', f'skill stopped after {t:.2f} s: it left the letter region')
             return
-        if self.get_parameter('lead_compensation').value:
+        if self._lead:
             measured_at = Time.from_msg(self.pose.header.stamp).nanoseconds * 1e-9
             pos = self.policy.lead_compensated(pos, measured_at, self._sent)
-        vel = self.policy.step(pos, linear_of(self.twist), t)
+        if self._vprev_measured:
+            prev = linear_of(self.twist)
+        else:
+            prev = self._sent[-1][1] if self._sent else np.zeros(3)
+        vel = self.policy.step(pos, prev, t)
         stamp = now.to_msg()
         self._sent.append((now.nanoseconds * 1e-9, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))
