@@ -49,9 +49,17 @@ def test_reduced_experiment_writes_a_consistent_report(reduced_run):
 @pytest.mark.slow
 def test_reduced_experiment_robot_writes_the_letter(reduced_run):
     svr = reduced_run[2]['letters']['3']['learners']['svr']
-    # The SVR skill writes '3' at 96-99 % LCSS in closed-loop rollouts (scripts/
-    # bench_learners.py) but at 65-98 % through the graph, where the arm's lag meets the
-    # field's correction gain (issue 4); the bound guards the pipeline, which scored 1-30 %
-    # while broken, and the end point.
-    assert svr['lcss_5'] >= 0.5, svr
+    # The SVR skill writes '3' at 96-99 % LCSS through the graph (the main job); the bound
+    # leaves room for a loaded CI machine and guards the pipeline, which scored 1-30 % while
+    # broken, and the end point.
+    assert svr['lcss_5'] >= 0.8, svr
     assert svr['endpoint_error_m'] < 0.003, svr
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_reduced_experiment_guidance_moves_the_novice_toward_the_expert(reduced_run):
+    svr = reduced_run[2]['letters']['3']['learners']['svr']
+    unguided, guided = svr['novice_unguided']['lcss_5'], svr['novice_guided']['lcss_5']
+    # measured 2.5-2.8 % unguided (its own plan, 40 % slower) and 87-94 % guided
+    assert guided >= 0.6 and guided >= unguided + 0.25, (unguided, guided)

@@ -9,16 +9,15 @@ last ~/clear (or since start). The response message is the JSON of
 
 from __future__ import annotations
 
-from collections import deque
 import json
 
 from geometry_msgs.msg import PoseStamped
-import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from haptic_teleop import ros_util
 from haptic_teleop.paths import resolve_inside
+from lcss_eval.live_buffer import SampleRing
 from lcss_eval.metrics import RESAMPLE_MODES, score
 from lcss_eval.trajectory_io import load_trajectory
 
@@ -46,7 +45,7 @@ class EvaluatorNode(Node):
                                      'Live PoseStamped topic scored when live is true.')
         max_samples = ros_util.declare_int(self, 'live_max_samples', 60000, 100, 1000000,
                                            'Live samples kept (oldest dropped first).')
-        self._live: deque[tuple[float, float, float, float]] = deque(maxlen=max_samples)
+        self._live = SampleRing(max_samples)
         self.create_subscription(PoseStamped, topic, self._on_pose, ros_util.STREAM_QOS)
         self.create_service(Trigger, '~/evaluate', self._on_evaluate)
         self.create_service(Trigger, '~/clear', self._on_clear)
@@ -60,9 +59,7 @@ class EvaluatorNode(Node):
         if not ros_util.all_finite((p.x, p.y, p.z)):
             self.get_logger().warning('dropped a pose with NaN or inf', throttle_duration_sec=5)
             return
-        if self._live and stamp <= self._live[-1][0]:
-            return
-        self._live.append((stamp, p.x, p.y, p.z))
+        self._live.append((stamp, p.x, p.y, p.z))  # ignored unless newer than the last
 
     def _on_clear(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -86,7 +83,7 @@ class EvaluatorNode(Node):
                 if len(self._live) < 2:
                     raise ValueError(f'only {len(self._live)} live samples received on '
                                      f'{self.get_parameter("trajectory_topic").value}')
-                samples = np.asarray(self._live)
+                samples = self._live.samples()
                 candidate = (samples[:, 0], samples[:, 1:])
             else:
                 candidate = load_trajectory(self._path('candidate_bag'), topic)
