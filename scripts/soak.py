@@ -92,13 +92,14 @@ def bag_stamps(bag: Path, topics: list[str]) -> dict[str, np.ndarray]:
     return {topic: np.array(values) for topic, values in out.items()}
 
 
-def start_graph(graph: RosGraph, data: Path, glyph: str) -> None:
+def start_graph(graph: RosGraph, data: Path, glyph: str, servo_priority: int = 0) -> None:
     """Start every node of the teleoperation graph."""
     graph.start('arm_sim_node', name='arm_sim', params={'data_root': str(data / 'ink')})
     graph.start('omni_device_node', name='omni_device', params={'hand': 'expert',
                                                                 'glyph': glyph})
     graph.start('workspace_mapper_node', name='workspace_mapper')
-    graph.start('guidance_node', name='guidance', params={'mode': 'passive'})
+    graph.start('guidance_node', name='guidance', params={'mode': 'passive',
+                                                          'servo_priority': servo_priority})
     graph.start('bag_recorder_node', name='bag_recorder', params={
         'data_root': str(data / 'bags'), 'bag_path': 'soak', 'topics': RECORDED,
         'segment_s': 10.0})
@@ -128,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--warmup', type=float, default=30.0, help='warm-up before measuring')
     parser.add_argument('--glyph', default='3', help='what the expert hand writes')
     parser.add_argument('--out', default='out/soak', help='directory for soak.json')
+    parser.add_argument('--servo-priority', type=int, default=0,
+                        help="SCHED_FIFO priority of guidance's servo thread (0: normal)")
     args = parser.parse_args(argv)
     pytest_configure(None)
     os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
@@ -142,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     load_start = os.getloadavg()
     try:
-        start_graph(graph, work, args.glyph)
+        start_graph(graph, work, args.glyph, args.servo_priority)
         for topic, (module, name, _) in TOPICS.items():
             cls = getattr(importlib.import_module(module), name)
             sink = stamps[topic]
@@ -182,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
 
     window = min(60.0, args.seconds / 2.0)
     report: dict = {'seconds': args.seconds, 'warmup_s': args.warmup, 'window_s': window,
+                    'servo_priority': args.servo_priority,
                     'limits': {'loss': LOSS_LIMIT, 'rss_growth_mb': RSS_LIMIT_MB,
                                'jitter_p99_drift_s': JITTER_DRIFT_LIMIT_S},
                     'load_average_start': load_start, 'load_average_end': load_end,

@@ -1,8 +1,9 @@
 """Simulated Phantom Omni: a stylus integrated at 1 kHz, moved by a hand model and /omni/force.
 
 Every publish tick (``publish_rate``, 100 Hz) the node integrates as many 1 ms substeps as wall
-time has passed (so the simulation keeps real time), then publishes /omni/pose, /omni/twist
-and /omni/pen_down. ``hand`` chooses who holds the stylus: ``expert`` or ``novice`` write
+time has passed (so the simulation keeps real time) and publishes /omni/pose, /omni/twist
+and /omni/pen_down once per publish period of simulated time: a late tick delivers the
+samples it caught up on, each stamped with the time it describes. ``hand`` chooses who holds the stylus: ``expert`` or ``novice`` write
 ``glyph`` after ~/start, ``none`` leaves the stylus to the device forces alone, and ``relay``
 runs no simulation but republishes a real driver's pose (``relay_topic``, by default
 /phantom/pose of the ROS 2 Phantom Omni / Geomagic Touch drivers) as /omni/pose, with a
@@ -17,7 +18,9 @@ import time
 
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.time import Time
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
@@ -85,6 +88,8 @@ class OmniDeviceNode(Node):
         self.force = np.zeros(3)
         self.force_stamp = None
         self.last_wall = time.monotonic()
+        self.substeps = 0
+        self.per_sample = max(1, int(round(sim_rate / self.publish_rate)))
         self.relay_last: tuple[float, np.ndarray] | None = None
 
         self.pose_pub = self.create_publisher(PoseStamped, '/omni/pose', ros_util.STREAM_QOS)
@@ -192,17 +197,24 @@ class OmniDeviceNode(Node):
         device = self._device_force()
         hand = self.hand
         zero = np.zeros(3)
-        for _ in range(steps):
+        # Like a device driver, deliver one sample per publish period of device time (every
+        # per_sample substeps), even when this tick comes late; each is stamped with the
+        # moment it describes.
+        now = self.get_clock().now()
+        for done in range(1, steps + 1):
             f_hand = zero if hand is None else hand.force(self.sim.t - self.hand_t0,
                                                           self.sim.pos, self.sim.vel)
             self.sim.step(f_hand, device)
+            self.substeps += 1
+            if self.substeps % self.per_sample == 0:
+                age_ns = int((steps - done) * self.sim.dt * 1e9)
+                self._publish(self.sim.pos, self.sim.vel, now - Duration(nanoseconds=age_ns))
         if hand is not None and self.state == 'writing' and \
                 self.sim.t - self.hand_t0 >= hand.duration:
             self._set_state('done', duration=round(hand.duration, 3))
-        self._publish(self.sim.pos, self.sim.vel)
 
-    def _publish(self, pos: np.ndarray, vel: np.ndarray) -> None:
-        stamp = self.get_clock().now().to_msg()
+    def _publish(self, pos: np.ndarray, vel: np.ndarray, at: Time | None = None) -> None:
+        stamp = (self.get_clock().now() if at is None else at).to_msg()
         self.pose_pub.publish(pose_msg(stamp, FRAME, pos))
         self.twist_pub.publish(twist_msg(stamp, FRAME, vel))
         self.pen_pub.publish(Bool(data=bool(pos[2] <= PEN_DOWN_Z)))
