@@ -4,16 +4,16 @@ Runs omni_device (expert hand writing ``--glyph`` over and over), workspace_mapp
 guidance (passive centring), bag_recorder (recording the demo topics in segments),
 lcss_evaluator (live) and an idle skill_learner for ``--seconds``, and measures
 
-- message loss per topic from the header stamps: every gap between consecutive stamps longer
-  than 1.5 periods counts ``round(gap / period) - 1`` lost messages (limit 0.1 %);
+- message loss per topic from the header stamps: the periods the stamps span minus the
+  messages received (limit 0.1 %; a burst after a late tick is no loss);
 - resident memory per node from /proc/<pid>/status VmRSS every 10 s; growth = last - first
   sample after the warm-up (limit 10 MB);
 - period jitter: the p99 of |period - nominal| in the first and in the last minute after the
   warm-up (drift = last - first; limit: the last p99 at most 2 ms above the first).
 
 Loss is measured twice: by this script's own subscriber (``monitor``) and from the stamps in
-the bag the recorder wrote (``recorder``, the consumer whose data must not be lost). A gap
-in both is a message that was never published (a publisher tick overran); a gap only in the
+the bag the recorder wrote (``recorder``, the consumer whose data must not be lost). A loss
+in both is a message that was never published (a publisher tick overran); one only in the
 monitor's is a message the monitor dropped (column ``in 1 only``: messages one receiver got
 and the other did not). The load average is recorded with the figures: on an overloaded
 machine the 100 Hz publishers themselves fall behind.
@@ -65,13 +65,17 @@ def rss_mb(pid: int) -> float:
 
 
 def loss_of(stamps: np.ndarray, rate: float) -> tuple[int, int]:
-    """(lost, expected) messages from the gaps between consecutive stamps."""
+    """(lost, expected) messages of a ``rate`` Hz stream from its stamps.
+
+    Expected is the number of periods the stamps span; lost is how many of them are
+    missing. A late message followed by an early one (a burst after a stall) is no loss,
+    which counting every long gap would make it.
+    """
     if len(stamps) < 2:
         return 0, len(stamps)
-    period = 1.0 / rate
-    gaps = np.diff(np.sort(stamps))
-    lost = int(np.sum(np.where(gaps > 1.5 * period, np.round(gaps / period) - 1, 0)))
-    return lost, len(stamps) + lost
+    stamps = np.sort(stamps)
+    expected = int(round((stamps[-1] - stamps[0]) * rate)) + 1
+    return max(0, expected - len(stamps)), expected
 
 
 def jitter_p99(stamps: np.ndarray, rate: float) -> float:
