@@ -3,12 +3,14 @@
 Every publish tick (``publish_rate``, 100 Hz) the node integrates as many 1 ms substeps as wall
 time has passed (so the simulation keeps real time) and publishes /omni/pose, /omni/twist
 and /omni/pen_down once per publish period of simulated time: a late tick delivers the
-samples it caught up on, each stamped with the time it describes. ``hand`` chooses who holds the stylus: ``expert`` or ``novice`` write
-``glyph`` after ~/start, ``none`` leaves the stylus to the device forces alone, and ``relay``
-runs no simulation but republishes a real driver's pose (``relay_topic``, by default
-/phantom/pose of the ROS 2 Phantom Omni / Geomagic Touch drivers) as /omni/pose, with a
-finite-difference twist, restamped and in the omni frame. /omni/state (latched JSON) says
-idle, writing or done.
+samples it caught up on, each stamped with the time it describes.
+
+``hand`` chooses who holds the stylus: ``expert`` or ``novice`` write ``glyph`` after
+~/start, ``none`` leaves the stylus to the device forces alone, and ``relay`` runs no
+simulation but republishes a real driver's pose (``relay_topic``, by default /phantom/pose
+of the ROS 2 Phantom Omni / Geomagic Touch drivers) as /omni/pose, with a finite-difference
+twist, restamped and in the omni frame. /omni/state (latched JSON) says idle, writing or
+done.
 """
 
 from __future__ import annotations
