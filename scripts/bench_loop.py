@@ -35,12 +35,11 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import numpy as np
 
-from haptic_teleop.graph import die_with_parent
+from haptic_teleop.graph import ClientNode, die_with_parent
 from haptic_teleop.ros_util import EXECUTOR_ENV
 
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -129,16 +128,12 @@ class Probe:
 
     def __init__(self) -> None:
         from geometry_msgs.msg import PoseStamped, TwistStamped
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
         from haptic_teleop.ros_util import STREAM_QOS
 
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bench_loop_probe', context=self.context)
+        self.client = ClientNode('bench_loop_probe')
+        self.node = self.client.node
         self.recording = False
         self.cmd_stamps: list[float] = []
         self.pose_stamps: list[float] = []
@@ -147,19 +142,6 @@ class Probe:
         self.node.create_subscription(TwistStamped, '/arm/cmd_vel', self._on_cmd, STREAM_QOS)
         self.node.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, STREAM_QOS)
         self.node.create_subscription(String, '/guidance/servo_stats', self._on_stats, 10)
-        # Not the EventsExecutor: this client adds entities while it spins in a thread.
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
 
     @staticmethod
     def _t(msg) -> float:
@@ -197,12 +179,7 @@ class Probe:
 
     def close(self) -> None:
         """Stop spinning and shut the probe's context down."""
-        import rclpy
-
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self.thread.join(5.0)
+        self.client.close()
 
 
 def analyse(probe: Probe) -> dict:

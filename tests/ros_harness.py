@@ -17,13 +17,12 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 from typing import Any
 
 import pytest
 
-from haptic_teleop.graph import CLIENT_SETTLE_S, claim_domain, die_with_parent
+from haptic_teleop.graph import CLIENT_SETTLE_S, ClientNode, claim_domain, die_with_parent
 
 _domain_lock_file = None
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -121,10 +120,7 @@ class RosGraph:
 
     workdir: Path
     processes: list[NodeProcess] = field(default_factory=list)
-    _context: Any = None
-    _node: Any = None
-    _executor: Any = None
-    _thread: threading.Thread | None = None
+    _client: ClientNode | None = None
 
     # processes ---------------------------------------------------------------
     def start(
@@ -171,27 +167,9 @@ class RosGraph:
     @property
     def node(self):
         """A client rclpy node, spun in a background thread, created on first use."""
-        if self._node is None:
-            import rclpy
-            from rclpy.executors import SingleThreadedExecutor
-            from rclpy.signals import SignalHandlerOptions
-
-            self._context = rclpy.Context()
-            rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
-            self._node = rclpy.create_node('test_client', context=self._context)
-            self._executor = SingleThreadedExecutor(context=self._context)
-            self._executor.add_node(self._node)
-            self._thread = threading.Thread(target=self._spin, daemon=True)
-            self._thread.start()
-        return self._node
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            pass
+        if self._client is None:
+            self._client = ClientNode('test_client')
+        return self._client.node
 
     def wait_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
         """Poll ``predicate`` until true, failing the test with ``what`` after ``timeout``."""
@@ -241,14 +219,8 @@ class RosGraph:
     def close(self) -> None:
         """Stop processes and the client node."""
         self.stop_all()
-        if self._node is not None:
-            import rclpy
-
-            self._executor.shutdown()
-            self._node.destroy_node()
-            rclpy.try_shutdown(context=self._context)
-            if self._thread is not None:
-                self._thread.join(5)
+        if self._client is not None:
+            self._client.close()
 
 
 @pytest.fixture

@@ -66,6 +66,45 @@ def param_arg(name: str, value: Any) -> str:
     return f'{name}:={json.dumps(value)}'
 
 
+class ClientNode:
+    """An rclpy node in its own context, spun by a background thread (runners, tests, benches).
+
+    Its users create clients and subscriptions while it spins, which the EventsExecutor does
+    not allow: it spins on the SingleThreadedExecutor. rclpy installs no signal handlers, so
+    Ctrl-C raises KeyboardInterrupt in the caller, whose cleanup stops the node processes.
+    """
+
+    def __init__(self, name: str) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context)
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def close(self) -> None:
+        """Stop spinning, destroy the node and shut its context down."""
+        import rclpy
+
+        self._executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(5)
+
+
 class Graph:
     """Node processes of one run plus an rclpy client node spun in a background thread."""
 
@@ -87,28 +126,8 @@ class Graph:
         self._clients: dict[tuple, Any] = {}
         self._settled: dict[tuple, float] = {}
         self._last_start = 0.0
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        # No rclpy signal handlers: Ctrl-C raises KeyboardInterrupt in the caller, whose
-        # cleanup (close) stops the node processes.
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('skill_experiment', context=self.context)
-        self._executor = SingleThreadedExecutor(context=self.context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            pass
+        self.client_node = ClientNode('skill_experiment')
+        self.node = self.client_node.node
 
     # processes -----------------------------------------------------------------
     def start(self, exe: str, params: dict[str, Any] | None = None) -> subprocess.Popen:
@@ -157,10 +176,7 @@ class Graph:
         """Stop every process (newest first) and the client node."""
         for exe in reversed(list(self.procs)):
             self.stop(exe)
-        self._executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
-        self._thread.join(5)
+        self.client_node.close()
         if self._lock is not None:
             self._lock.close()
 
