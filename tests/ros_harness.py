@@ -120,6 +120,8 @@ class RosGraph:
 
     workdir: Path
     processes: list[NodeProcess] = field(default_factory=list)
+    #: Service clients cached by callers, per service name (they die with this graph).
+    service_clients: dict[str, Any] = field(default_factory=dict)
     _client: ClientNode | None = None
 
     # processes ---------------------------------------------------------------

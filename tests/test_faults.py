@@ -103,9 +103,6 @@ def learner_params(store: dict[str, Path]) -> dict:
             'data_root': str(store['bags']), 'nn_threads': 1, 'stale_timeout': 0.3}
 
 
-_CLIENTS: dict[tuple[int, str], object] = {}
-
-
 def call(graph, service: str, srv_type, request=None, timeout: float = 60.0,
          attempts: int = 3):
     """Call a service; re-send the request through a new client if its response is lost.
@@ -116,11 +113,11 @@ def call(graph, service: str, srv_type, request=None, timeout: float = 60.0,
     response. Only use this for requests that may be repeated.
     """
     per_try = timeout / attempts
-    key = (id(graph), service)
+    cache, key = graph.service_clients, service
     for _ in range(attempts):
-        client = _CLIENTS.get(key)
+        client = cache.get(key)
         if client is None or client.srv_type is not srv_type:
-            client = _CLIENTS[key] = graph.wait_for_service(service, srv_type, timeout)
+            client = cache[key] = graph.wait_for_service(service, srv_type, timeout)
             time.sleep(0.2)  # give the response path a moment to match as well
         graph.wait_until(client.service_is_ready, timeout, f'service {service}')
         future = client.call_async(request if request is not None else srv_type.Request())
@@ -129,7 +126,7 @@ def call(graph, service: str, srv_type, request=None, timeout: float = 60.0,
             time.sleep(0.01)
         if future.done():
             return future.result()
-        graph.node.destroy_client(_CLIENTS.pop(key))
+        graph.node.destroy_client(cache.pop(key))
     pytest.fail(f'no response of {service} in {attempts} attempts of {per_try:.0f} s')
 
 
