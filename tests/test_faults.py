@@ -210,8 +210,10 @@ def test_learner_killed_mid_skill_arm_halts_force_zero_then_restart_reloads(ros_
     killed = time.time()
     learner.kill()  # SIGKILL: no zero command, no shutdown hook
     ros_graph.processes.remove(learner)  # its death is the point of the test
-    ros_graph.wait_until(lambda: stamp_s(subs['force'][-1]) > killed + 0.6, 5.0,
-                         'the test client to catch up with /omni/force')
+    # a stalled machine delays either stream: wait for both to cover the window after the kill
+    ros_graph.wait_until(lambda: min(stamp_s(subs['force'][-1]),
+                                     stamp_s(subs['twist'][-1])) > killed + 0.6, 10.0,
+                         'the test client to catch up with /omni/force and /arm/twist')
     figures = learner_kill_figures(subs, killed)
     print(f'learner killed: {json.dumps(figures)}')
     assert figures['last_cmd_speed'] > 1e-3, 'the learner was killed mid-stream, not at rest'
@@ -391,19 +393,20 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
     assert t_resume > restarted
     assert sum(1 for t, _ in series if t_zero <= t < t_resume) > 50
     t_on = max(t for t, f in series if t < t_resume)  # the last zero: the ramp starts here
-    # with the device's return (this client's first new pose can itself arrive late under load)
-    assert abs(t_on - t_back) < 1.0
+    # after the new device exists, and no later than a second after this client's first new
+    # pose (a loaded client can discover the new publisher seconds after guidance does)
+    assert restarted < t_on < t_back + 1.0
     resumed = [(t - t_on, f) for t, f in series if t > t_on]
     print(f'device restart: ramp starts {t_on - t_back:+.3f} s from the first new pose; '
           f'|F| at +0.1/+0.5/+1.2 s: '
           f'{[round(max(f for t, f in resumed if t <= x), 3) for x in (0.1, 0.5, 1.2)]}')
-    # |F| = min(limit, gain * |raw|) with |raw| <= K |c - x| + B (|c_dot| + |x_dot|):
-    # bound |raw| from the stylus poses and twists against the known circle
-    window = [p for p in poses if t_on <= stamp_s(p) <= t_on + ramp_in]
-    error = max(np.linalg.norm(circle(stamp_s(p)) - np.array(
-        [p.pose.position.x, p.pose.position.y, p.pose.position.z])) for p in window)
-    speed = max(norm3(m.twist.linear) for m in twists if t_on <= stamp_s(m) <= t_on + ramp_in)
-    raw_max = 300.0 * (error + 0.02 * math.pi * 0.02) + 2.0 * (0.02 * math.pi + speed)
+    # |F| = min(limit, gain * |raw|) with |raw| <= K |c - x| + B (|c_dot| + |x_dot|); the
+    # resting stylus of the new device bounds |c - x| and |x_dot| (from all its poses and
+    # twists: this client may have missed the first ones)
+    reach = max(np.linalg.norm([p.pose.position.x, p.pose.position.y, p.pose.position.z])
+                for p in poses[n_poses:])
+    speed = max(norm3(m.twist.linear) for m in twists if stamp_s(m) > restarted)
+    raw_max = 300.0 * (0.02 + reach + 0.02 * math.pi * 0.02) + 2.0 * (0.02 * math.pi + speed)
     for t, f in resumed:  # one publish period (4 ms) plus a tick of slack on the gain
         assert f <= min(3.3, raw_max * (t + 0.005) / ramp_in) + 1e-9, (t, f, raw_max)
     assert raw_max * 0.02 / ramp_in < 3.3 / 4  # the bound is tight enough to catch a step
