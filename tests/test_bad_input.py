@@ -255,7 +255,7 @@ RUNTIME_BAD = {
     'arm_sim': ('arm_sim_node', {}, [('max_speed', 5.0), ('stale_timeout', 0.0),
                                      ('rate', 1.0)]),
     'workspace_mapper': ('workspace_mapper_node', {}, [('kp', 1e6), ('max_speed', -1.0)]),
-    'skill_learner': ('skill_learner_node', {}, [('rate', 0.0), ('n_jobs', 0)]),
+    'skill_learner': ('skill_learner_node', {}, [('stale_timeout', 0.0), ('n_jobs', 0)]),
     'bag_recorder': ('bag_recorder_node', {}, [('segment_s', 1e9)]),
     'omni_device': ('omni_device_node', {'hand': 'none'}, [('seed', -5),
                                                            ('force_limit', 100.0)]),

@@ -13,5 +13,4 @@ skill_learner:
     seed: 0
     lead_compensation: true   # Smith predictor over the commands in flight
     previous_velocity: command  # command | measured (V_prev input)
-    rate: 100.0
     stale_timeout: 0.1

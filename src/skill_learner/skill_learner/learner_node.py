@@ -4,9 +4,13 @@ Services (std_srvs/Trigger, inputs are parameters): ``~/train`` reads ``bag_path
 ``data_root``), fits ``learner`` in a worker thread (the executor keeps serving; progress on
 /skill/progress) and answers with a JSON summary or success=false and the reason; ``~/load``
 loads the stored model of ``skill``; ``~/start`` streams the skill from the live arm status
-(/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target at ``rate``; ``~/stop``
-stops it. /skill/state (latched JSON) says idle | training | running | finished | error and
-why. Streaming ends when the skill ends, on ~/stop, or when the arm status goes stale.
+(/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target; ``~/stop`` stops it.
+/skill/state (latched JSON) says idle | training | running | finished | error and why.
+
+Each command answers one arm status (pose and twist of one stamp), as a controller that runs
+in step with its hardware: the arm applies it at its next tick whatever the two clocks'
+phase, so the delay the learned field sees is always the same. A watchdog ends the stream
+when the arm status goes stale; it also ends when the skill ends or on ~/stop.
 """
 
 from __future__ import annotations
@@ -65,8 +69,6 @@ class SkillLearnerNode(Node):
             self, 'previous_velocity', 'command', ['command', 'measured'],
             'V_prev input of the field: the last command sent (as in training and rollouts, '
             'where the motion is the command) or the measured /arm/ee_twist.')
-        self.rate = ros_util.declare_float(self, 'rate', 100.0, 10.0, 1000.0,
-                                           'Command stream rate (Hz).')
         self.stale_s = ros_util.declare_float(
             self, 'stale_timeout', ros_util.STALE_AFTER_S, 0.02, 1.0,
             'Arm status older than this (s) is stale: the stream stops.')
@@ -90,6 +92,8 @@ class SkillLearnerNode(Node):
         # the SIGINT handler only when that wait returns: wake up a few times a second.
         self.create_timer(0.2, lambda: None)
         self.pose: PoseStamped | None = None
+        #: Stamp (ns) of the arm status the last command answered.
+        self._answered_ns = 0
         #: (stamp, velocity) of the last commands, for the lead compensation.
         self._sent: deque[tuple[float, np.ndarray]] = deque(maxlen=10)
         self.twist: TwistStamped | None = None
@@ -112,10 +116,23 @@ class SkillLearnerNode(Node):
     def _on_pose(self, msg: PoseStamped) -> None:
         if ros_util.all_finite(position_of(msg)):
             self.pose = msg
+            self._answer_status()
 
     def _on_twist(self, msg: TwistStamped) -> None:
         if ros_util.all_finite(linear_of(msg)):
             self.twist = msg
+            self._answer_status()
+
+    def _answer_status(self) -> None:
+        """Tick once per arm status: when its pose and twist (one stamp) have both arrived."""
+        if self.timer is None or self.pose is None or self.twist is None:
+            return
+        stamp_ns = Time.from_msg(self.pose.header.stamp).nanoseconds
+        if stamp_ns != Time.from_msg(self.twist.header.stamp).nanoseconds \
+                or stamp_ns <= self._answered_ns:
+            return
+        self._answered_ns = stamp_ns
+        self._tick()
 
     def _arm_state_problem(self) -> str:
         """Why the arm status is unusable now ('' if it is fresh)."""
@@ -270,7 +287,9 @@ class SkillLearnerNode(Node):
         self._lead = bool(self._param('lead_compensation'))
         self._vprev_measured = self._param('previous_velocity') == 'measured'
         self.t_start = self.get_clock().now().nanoseconds * 1e-9
-        self.timer = self.create_timer(1.0 / self.rate, self._tick)
+        self._answered_ns = Time.from_msg(self.pose.header.stamp).nanoseconds
+        # The stream itself follows the arm status; this timer only notices its loss.
+        self.timer = self.create_timer(self.stale_s / 5.0, self._watchdog)
         self._publish_state('running', 'streaming the skill', **self.model_info)
         response.success = True
         response.message = json.dumps({'duration_s': self.policy.duration,
@@ -293,11 +312,12 @@ class SkillLearnerNode(Node):
         response.success, response.message = True, 'stopped'
         return response
 
-    def _tick(self) -> None:
+    def _watchdog(self) -> None:
         problem = self._arm_state_problem()
         if problem:
             self._halt('error', f'arm status lost: {problem}')
-            return
+
+    def _tick(self) -> None:
         now = self.get_clock().now()
         t = now.nanoseconds * 1e-9 - self.t_start
         if self.policy.finished(t):
