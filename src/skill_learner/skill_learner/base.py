@@ -36,9 +36,9 @@ class SkillEstimator:
 
     def __init__(
         self, use_time: bool = True, rate_hz: float = 100.0, copies: int = 4,
-        pos_noise: float = 0.03, vel_noise: float = 0.1, gain: float = 40.0,
+        pos_noise: float = 0.03, vel_noise: float = 0.1, gain: float = 80.0,
         hold_s: float = 0.3, span_floor: float = 0.75, smooth_s: float = 0.02, seed: int = 0,
-        time_weight: float = 8.0, vel_weight: float = 0.1, time_noise: float = 0.0,
+        time_weight: float = 8.0, vel_weight: float = 0.03, time_noise: float = 0.0,
     ) -> None:
         self.use_time = use_time
         self.rate_hz = rate_hz

@@ -44,7 +44,7 @@ class AugmentConfig:
     pos_noise: float = 0.03
     time_noise: float = 0.0
     vel_noise: float = 0.1
-    gain: float = 40.0
+    gain: float = 80.0
     hold_s: float = 0.3
     rest_speed: float = 0.002
     rest_radius: float = 0.001
