@@ -36,7 +36,7 @@ class NNSkill(SkillEstimator):
         self, hidden_sizes: Sequence[int] = (4, 8, 12, 16), learning_rate: float = 0.15,
         momentum: float = 0.85, error_limit: float = 0.05, max_iter: int = 3000,
         validation_fraction: float = 0.2, batch_size: int = 200, n_threads: int = 1,
-        patience: int = 500, **common: Any,
+        patience: int = 200, **common: Any,
     ) -> None:
         """Network and training settings; ``common`` goes to :class:`SkillEstimator`."""
         super().__init__(**common)
