@@ -15,6 +15,13 @@ from haptic_teleop.demo_import import demo_records
 from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.workspace import default_map
 
+#: The arm's status rate in this test: not the skill's 100 Hz, to see the stream follow it.
+ARM_RATE = 50.0
+
+
+def stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
 
 def write_bags(root):
     records = demo_records(expert_trajectory('3', 1), default_map(), 10**18, 100.0)
@@ -57,7 +64,7 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     write_bags(bags)
     (tmp_path / 'outside').mkdir()
     models = tmp_path / 'models'
-    ros_graph.start('arm_sim_node', name='arm')
+    ros_graph.start('arm_sim_node', name='arm', params={'rate': ARM_RATE})
     node = ros_graph.start('skill_learner_node', params={
         'learner': 'nn', 'skill': '3', 'data_root': str(bags), 'model_root': str(models),
         'bag_paths': ['good'], 'stale_timeout': 0.5,  # the shared test machine is slow
@@ -103,6 +110,7 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     ros_graph.wait_for_topic('/arm/ee_pose')
     cmds = ros_graph.subscribe('/arm/cmd_vel', TwistStamped)
     targets = ros_graph.subscribe('/skill/target', PoseStamped)
+    poses = ros_graph.subscribe('/arm/ee_pose', PoseStamped)
     seen = len(states)
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
@@ -117,5 +125,9 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     final = json.loads(states[-1].data)
     assert final['state'] == 'finished', final
     duration = summary['duration_s']
-    assert len(cmds) > 0.6 * duration * 100 and len(targets) > 0.6 * duration * 100
+    assert len(cmds) > 0.6 * duration * ARM_RATE and len(targets) > 0.6 * duration * ARM_RATE
     assert all(c.header.frame_id == 'arm_base' for c in cmds)
+    # one command per arm status (plus the final zero), not a rate of the learner's own
+    first, last = min(map(stamp_s, cmds)), max(map(stamp_s, cmds))
+    answered = [p for p in poses if first - 1.5 / ARM_RATE <= stamp_s(p) <= last]
+    assert abs(len(cmds) - len(answered)) <= 0.1 * len(answered) + 2, (len(cmds), len(answered))
