@@ -101,7 +101,7 @@ class SVRSkill(SkillEstimator):
     learner = 'svr'
 
     def __init__(
-        self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.1,
+        self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.05,
         path_stride: int = 3, aug_samples: int = 100, search_samples: int = 300,
         search_tol: float = 0.01, refine_top: int = 2, sv_digits: int = 6,
         coef_digits: int = 8, n_jobs: int = 2, **common: Any,
