@@ -4,9 +4,10 @@ The search runs over exponents of 2 in [-10, 10]: ``search='exhaustive'`` evalua
 21 x 21 grid (21 values of C for the linear kernel), ``search='fast'`` a coarse grid (every
 4th exponent) followed by the full-resolution neighbourhoods (+-2) of the ``refine_top`` best
 coarse points.
-Cross-validation is done here with svm_train / svm_predict on the folds (LIBSVM's own -v
-mode prints to stdout even with -q), one joblib task per (axis, gamma) row, so any joblib
-backend (loky, Ray, Dask) can run it. The training rows are every ``path_stride``-th sample
+Cross-validation is done here, svm_train on the folds and the held-out predictions by the
+kernel expansion in numpy (LIBSVM's own -v mode prints to stdout even with -q; svm_predict
+converts row by row in Python), one joblib task per (axis, gamma) row, so any joblib backend
+(loky, Ray, Dask) can run it. The training rows are every ``path_stride``-th sample
 of the demos themselves plus ``aug_samples`` rows of the augmented copies (thinning the
 stacked set evenly would thin the on-path samples that define the letter); with ``epsilon``
 they bound the number of support vectors and so the model size. The search runs on
@@ -25,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from joblib import Parallel, delayed
+from libsvm import svm as libsvm_core
 from libsvm.svmutil import svm_load_model, svm_predict, svm_problem, svm_save_model, svm_train
 import numpy as np
 from scipy import sparse
@@ -45,6 +47,9 @@ def _single_threaded_openmp() -> None:
 
 
 _single_threaded_openmp()
+# With numba installed, LIBSVM's CSR-to-problem copy is JIT-compiled once per process (about
+# 0.9 s in every joblib worker); its numpy fallback copies our few hundred rows in ~1 ms.
+libsvm_core.jit_enabled = False
 EXPONENTS = np.arange(-10, 11)
 KERNELS = {'linear': 0, 'rbf': 2}
 AXES = 'xyz'
@@ -72,10 +77,38 @@ def cv_row(
         sq = 0.0
         for prob, Xv, yv in problems:
             model = svm_train(prob, _options(kernel, c_exp, g_exp, epsilon, tol))
-            pred, _, _ = svm_predict(yv, sparse.csr_matrix(Xv), model, '-q')
-            sq += float(np.sum((np.asarray(pred) - yv) ** 2))
+            # the kernel expansion in numpy: svm_predict converts row by row in Python
+            sv, coef, rho, gamma = model_arrays(model, X.shape[1])
+            pred = expansion(Xv, sv, coef[:, None], np.array([rho]), np.full(len(coef), gamma),
+                             kernel)[:, 0]
+            sq += float(np.sum((pred - yv) ** 2))
         out.append(sq / y.size)
     return out
+
+
+def model_arrays(model, n_features: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Dense support vectors (n_sv, n_features), coefficients, rho and gamma of a model."""
+    svs = model.get_SV()
+    dense = np.zeros((len(svs), n_features))
+    for i, sv in enumerate(svs):
+        for index, value in sv.items():
+            if 1 <= index <= n_features:
+                dense[i, index - 1] = value
+    coef = np.array([c[0] for c in model.get_sv_coef()])
+    return dense, coef, float(model.rho[0]), float(model.param.gamma)
+
+
+def expansion(X: np.ndarray, sv: np.ndarray, coef: np.ndarray, rho: np.ndarray,
+              gamma: np.ndarray, kernel: str) -> np.ndarray:
+    """Decision values (n, outputs) of stacked kernel expansions minus ``rho`` (outputs,).
+
+    ``coef`` is (n_sv, outputs), ``gamma`` one RBF width per support vector; the linear
+    kernel ignores it.
+    """
+    if kernel == 'linear':
+        return X @ (sv.T @ coef) - rho
+    d2 = np.sum(X * X, axis=1)[:, None] + np.sum(sv * sv, axis=1) - 2.0 * X @ sv.T
+    return np.exp(-gamma * np.maximum(d2, 0.0)) @ coef - rho
 
 
 def compact_model_file(path: Path, sv_digits: int, coef_digits: int) -> None:
@@ -216,37 +249,25 @@ class SVRSkill(SkillEstimator):
         self.sv_, self.coef_, self.rho_, self.gamma_ = [], [], [], []
         n_features = self.n_features
         for model in self.models_:
-            svs = model.get_SV()
-            dense = np.zeros((len(svs), n_features))
-            for i, sv in enumerate(svs):
-                for index, value in sv.items():
-                    if 1 <= index <= n_features:
-                        dense[i, index - 1] = value
-            coef = np.array([c[0] for c in model.get_sv_coef()])
-            self.sv_.append(dense)
+            sv, coef, rho, gamma = model_arrays(model, n_features)
+            self.sv_.append(sv)
             self.coef_.append(coef)
-            self.rho_.append(float(model.rho[0]))
-            self.gamma_.append(float(model.param.gamma))
-        self.w_ = [coef @ sv for coef, sv in zip(self.coef_, self.sv_)]
+            self.rho_.append(rho)
+            self.gamma_.append(gamma)
         # All axes' support vectors stacked: one kernel evaluation per tick for 3 axes.
         self.stack_sv_ = np.vstack(self.sv_)
-        self.stack_sq_ = np.sum(self.stack_sv_ ** 2, axis=1)
         self.stack_gamma_ = np.concatenate(
             [np.full(len(c), g) for c, g in zip(self.coef_, self.gamma_)])
-        self.stack_coef_ = np.zeros((len(self.stack_sq_), len(self.sv_)))
+        self.stack_coef_ = np.zeros((len(self.stack_sv_), len(self.sv_)))
         first = 0
         for a, coef in enumerate(self.coef_):
             self.stack_coef_[first: first + len(coef), a] = coef
             first += len(coef)
         self.stack_rho_ = np.array(self.rho_)
-        self.stack_w_ = np.column_stack(self.w_) if self.w_ else np.zeros((n_features, 0))
 
     def _predict_scaled(self, Xs: np.ndarray) -> np.ndarray:
-        if self.kernel == 'linear':
-            return Xs @ self.stack_w_ - self.stack_rho_
-        d2 = np.sum(Xs * Xs, axis=1)[:, None] + self.stack_sq_ - 2.0 * Xs @ self.stack_sv_.T
-        kernel = np.exp(-self.stack_gamma_ * np.maximum(d2, 0.0))
-        return kernel @ self.stack_coef_ - self.stack_rho_
+        return expansion(Xs, self.stack_sv_, self.stack_coef_, self.stack_rho_,
+                         self.stack_gamma_, self.kernel)
 
     def predict_libsvm(self, X: np.ndarray) -> np.ndarray:
         """Predict like :meth:`predict`, but through LIBSVM's own svm_predict (slow)."""
