@@ -99,15 +99,17 @@ def model_arrays(model, n_features: int) -> tuple[np.ndarray, np.ndarray, float,
 
 
 def expansion(X: np.ndarray, sv: np.ndarray, coef: np.ndarray, rho: np.ndarray,
-              gamma: np.ndarray, kernel: str) -> np.ndarray:
+              gamma: np.ndarray, kernel: str, sv_sq: np.ndarray | None = None) -> np.ndarray:
     """Decision values (n, outputs) of stacked kernel expansions minus ``rho`` (outputs,).
 
     ``coef`` is (n_sv, outputs), ``gamma`` one RBF width per support vector; the linear
-    kernel ignores it.
+    kernel ignores it. ``sv_sq``: the support vectors' squared norms, if precomputed.
     """
     if kernel == 'linear':
         return X @ (sv.T @ coef) - rho
-    d2 = np.sum(X * X, axis=1)[:, None] + np.sum(sv * sv, axis=1) - 2.0 * X @ sv.T
+    if sv_sq is None:
+        sv_sq = np.sum(sv * sv, axis=1)
+    d2 = np.sum(X * X, axis=1)[:, None] + sv_sq - 2.0 * X @ sv.T
     return np.exp(-gamma * np.maximum(d2, 0.0)) @ coef - rho
 
 
@@ -256,6 +258,7 @@ class SVRSkill(SkillEstimator):
             self.gamma_.append(gamma)
         # All axes' support vectors stacked: one kernel evaluation per tick for 3 axes.
         self.stack_sv_ = np.vstack(self.sv_)
+        self.stack_sq_ = np.sum(self.stack_sv_ ** 2, axis=1)
         self.stack_gamma_ = np.concatenate(
             [np.full(len(c), g) for c, g in zip(self.coef_, self.gamma_)])
         self.stack_coef_ = np.zeros((len(self.stack_sv_), len(self.sv_)))
@@ -267,7 +270,7 @@ class SVRSkill(SkillEstimator):
 
     def _predict_scaled(self, Xs: np.ndarray) -> np.ndarray:
         return expansion(Xs, self.stack_sv_, self.stack_coef_, self.stack_rho_,
-                         self.stack_gamma_, self.kernel)
+                         self.stack_gamma_, self.kernel, self.stack_sq_)
 
     def predict_libsvm(self, X: np.ndarray) -> np.ndarray:
         """Predict like :meth:`predict`, but through LIBSVM's own svm_predict (slow)."""
