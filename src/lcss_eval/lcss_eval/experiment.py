@@ -117,10 +117,13 @@ class Topics:
         self.graph = graph
         self._lock = threading.Lock()
         self.pose: np.ndarray | None = None
+        #: /omni/pose messages received (a new device's stream has reached this client).
+        self.device_poses = 0
         self._states: dict[str, tuple[int, dict]] = {t: (0, {}) for t in self.STATE_TOPICS}
         self._twist_type = TwistStamped
         node = graph.node
         node.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, STREAM_QOS)
+        node.create_subscription(PoseStamped, '/omni/pose', self._on_device_pose, STREAM_QOS)
         for topic in self.STATE_TOPICS:
             node.create_subscription(String, topic, lambda m, t=topic: self._on_state(t, m),
                                      LATCHED_QOS)
@@ -130,6 +133,10 @@ class Topics:
         p = msg.pose.position
         with self._lock:
             self.pose = np.array([p.x, p.y, p.z])
+
+    def _on_device_pose(self, msg) -> None:
+        with self._lock:
+            self.device_poses += 1
 
     def _on_state(self, topic: str, msg) -> None:
         try:
@@ -401,6 +408,11 @@ class Experiment:
                      learner: str | None, start: np.ndarray, limit: float) -> dict:
         """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores."""
         self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter))
+        # A loaded machine can take seconds to match a new publisher: the recorder must hear
+        # the new device before its hand moves, or the bag misses the head of the letter.
+        seen = self.topics.device_poses
+        self.graph.wait(lambda: self.topics.device_poses > seen + 10, 30.0,
+                        "the new omni_device's /omni/pose")
         if learner is not None:
             self.load_skill(letter, learner, True)
             self.reset_arm(start)
