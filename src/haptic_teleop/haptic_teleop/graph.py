@@ -127,7 +127,11 @@ class Graph:
         self._settled: dict[tuple, float] = {}
         self._last_start = 0.0
         self.client_node = ClientNode('skill_experiment')
-        self.node = self.client_node.node
+
+    @property
+    def node(self):
+        """The client rclpy node (spun in a background thread)."""
+        return self.client_node.node
 
     # processes -----------------------------------------------------------------
     def start(self, exe: str, params: dict[str, Any] | None = None) -> subprocess.Popen:

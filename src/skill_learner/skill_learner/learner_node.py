@@ -100,7 +100,8 @@ class SkillLearnerNode(Node):
         self.policy: SkillPolicy | None = None
         self.model_info: dict = {}
         self.training = False
-        self.timer = None
+        #: Watchdog of a running stream (None when no skill streams).
+        self.watchdog = None
         self._lead = True
         self._vprev_measured = False
         self.t_start = 0.0
@@ -125,11 +126,12 @@ class SkillLearnerNode(Node):
 
     def _answer_status(self) -> None:
         """Tick once per arm status: when its pose and twist (one stamp) have both arrived."""
-        if self.timer is None or self.pose is None or self.twist is None:
+        if self.watchdog is None or self.pose is None or self.twist is None:
+            return
+        if self.pose.header.stamp != self.twist.header.stamp:
             return
         stamp_ns = Time.from_msg(self.pose.header.stamp).nanoseconds
-        if stamp_ns != Time.from_msg(self.twist.header.stamp).nanoseconds \
-                or stamp_ns <= self._answered_ns:
+        if stamp_ns <= self._answered_ns:
             return
         self._answered_ns = stamp_ns
         self._tick()
@@ -288,8 +290,8 @@ class SkillLearnerNode(Node):
         self._vprev_measured = self._param('previous_velocity') == 'measured'
         self.t_start = self.get_clock().now().nanoseconds * 1e-9
         self._answered_ns = Time.from_msg(self.pose.header.stamp).nanoseconds
-        # The stream itself follows the arm status; this timer only notices its loss.
-        self.timer = self.create_timer(self.stale_s / 5.0, self._watchdog)
+        # The stream itself follows the arm status; the watchdog only notices its loss.
+        self.watchdog = self.create_timer(self.stale_s / 5.0, self._watchdog)
         self._publish_state('running', 'streaming the skill', **self.model_info)
         response.success = True
         response.message = json.dumps({'duration_s': self.policy.duration,
@@ -297,9 +299,9 @@ class SkillLearnerNode(Node):
         return response
 
     def _halt(self, state: str, reason: str) -> None:
-        if self.timer is not None:
-            self.destroy_timer(self.timer)
-            self.timer = None
+        if self.watchdog is not None:
+            self.destroy_timer(self.watchdog)
+            self.watchdog = None
         stamp = self.get_clock().now().to_msg()
         self.cmd_pub.publish(twist_msg(stamp, FRAME, np.zeros(3)))
         self._publish_state(state, reason)
@@ -343,7 +345,7 @@ class SkillLearnerNode(Node):
 
     def shutdown(self) -> None:
         """Send a zero command if a skill is streaming."""
-        if self.timer is not None:
+        if self.watchdog is not None:
             self._halt('idle', 'node shutting down')
 
 

@@ -79,8 +79,7 @@ def cv_row(
             model = svm_train(prob, _options(kernel, c_exp, g_exp, epsilon, tol))
             # the kernel expansion in numpy: svm_predict converts row by row in Python
             sv, coef, rho, gamma = model_arrays(model, X.shape[1])
-            pred = expansion(Xv, sv, coef[:, None], np.array([rho]), np.full(len(coef), gamma),
-                             kernel)[:, 0]
+            pred = expansion(Xv, sv, coef, rho, gamma, kernel)
             sq += float(np.sum((pred - yv) ** 2))
         out.append(sq / y.size)
     return out
@@ -98,12 +97,15 @@ def model_arrays(model, n_features: int) -> tuple[np.ndarray, np.ndarray, float,
     return dense, coef, float(model.rho[0]), float(model.param.gamma)
 
 
-def expansion(X: np.ndarray, sv: np.ndarray, coef: np.ndarray, rho: np.ndarray,
-              gamma: np.ndarray, kernel: str, sv_sq: np.ndarray | None = None) -> np.ndarray:
-    """Decision values (n, outputs) of stacked kernel expansions minus ``rho`` (outputs,).
+def expansion(X: np.ndarray, sv: np.ndarray, coef: np.ndarray, rho: np.ndarray | float,
+              gamma: np.ndarray | float, kernel: str, sv_sq: np.ndarray | None = None
+              ) -> np.ndarray:
+    """Decision values of kernel expansions: ``K(X, sv) @ coef - rho``.
 
-    ``coef`` is (n_sv, outputs), ``gamma`` one RBF width per support vector; the linear
-    kernel ignores it. ``sv_sq``: the support vectors' squared norms, if precomputed.
+    One model: ``coef`` (n_sv,), scalar ``rho`` and ``gamma``, values (n,). Several stacked:
+    ``coef`` (n_sv, outputs), ``rho`` (outputs,), ``gamma`` one RBF width per support vector,
+    values (n, outputs). The linear kernel ignores ``gamma``; ``sv_sq`` holds the support
+    vectors' squared norms when precomputed.
     """
     if kernel == 'linear':
         return X @ (sv.T @ coef) - rho
