@@ -3,7 +3,8 @@
 Inputs: /skill/target (PoseStamped, arm_base) with /arm/cmd_vel (TwistStamped, arm_base),
 mapped into the device frame with the inverse workspace map; /omni/pose and /omni/twist.
 A servo thread runs :class:`guidance.renderer.ForceRenderer` at ``servo_rate`` (1 kHz) and
-publishes every ``servo_rate / publish_rate``-th tick on /omni/force (WrenchStamped, omni).
+publishes on /omni/force (WrenchStamped, omni) at ``publish_rate``, from the first servo tick
+of each period (:class:`guidance.servo.RateDivider`: skipped servo ticks lose no message).
 Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second); the
 learned path and the current force to /guidance/markers (MarkerArray, 10 Hz). A zero force
 is published on shutdown.
@@ -26,7 +27,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from guidance.renderer import MODES, ForceRenderer, RendererConfig
-from guidance.servo import ServoLoop
+from guidance.servo import RateDivider, ServoLoop
 from haptic_teleop import ros_util
 from haptic_teleop.paths import resolve_inside
 from haptic_teleop.workspace import WorkspaceMap, default_config_path
@@ -113,10 +114,9 @@ class GuidanceNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         servo_rate = values['servo_rate']
-        self._decimation = max(1, round(servo_rate / values['publish_rate']))
         self._dt = 1.0 / servo_rate
+        self._force_rate = RateDivider(1.0 / values['publish_rate'], self._dt)
         self._last_tick_time = time.time()
-        self._tick = 0
         # A 1 kHz thread beside the executor: hand the GIL over quickly (default 5 ms).
         sys.setswitchinterval(0.0001)
         self.servo = ServoLoop(servo_rate, self._servo_tick, spin=values['servo_spin'],
@@ -131,7 +131,7 @@ class GuidanceNode(Node):
         self.get_logger().info(
             f'guidance: mode {mode}, K {values["stiffness"]} N/m, B {values["damping"]} N s/m, '
             f'limit {values["force_limit"]} N, servo {servo_rate:.0f} Hz, '
-            f'/omni/force at {servo_rate / self._decimation:.0f} Hz')
+            f'/omni/force at {values["publish_rate"]:.0f} Hz')
 
     # parameters ------------------------------------------------------------------------
     def _config(self) -> RendererConfig:
@@ -212,8 +212,7 @@ class GuidanceNode(Node):
         elapsed = min(max(now - self._last_tick_time, 0.0), _MAX_TICK_GAP_S)
         self._last_tick_time = now
         force = self.renderer.tick(now, elapsed if elapsed > 0.0 else self._dt)
-        self._tick += 1
-        if self._tick % self._decimation == 0:
+        if self._force_rate.due(deadline):
             self._publish_force(force)
 
     def _publish_force(self, force: np.ndarray) -> None:

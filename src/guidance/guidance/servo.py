@@ -19,6 +19,33 @@ import time
 import numpy as np
 
 
+class RateDivider:
+    """Picks the ticks of a fast loop that start each period of a slower stream.
+
+    ``due(deadline)`` is true for the first tick at or after each multiple of ``period``
+    (counted from the first tick), so a stream published from a 1 kHz servo keeps its own
+    rate when single servo ticks are skipped; counting ticks would lose one message for every
+    ``period`` of them. Only a stall longer than a whole period loses messages: the schedule
+    then restarts at the late tick instead of bursting.
+    """
+
+    def __init__(self, period: float, tick_period: float) -> None:
+        self.period = period
+        self._tolerance = 0.5 * tick_period
+        self._next: float | None = None
+
+    def due(self, deadline: float) -> bool:
+        """Whether the tick with this ``deadline`` (s) starts a period of the stream."""
+        if self._next is None:
+            self._next = deadline
+        if deadline + self._tolerance < self._next:
+            return False
+        self._next += self.period
+        if self._next <= deadline + self._tolerance:
+            self._next = deadline + self.period
+        return True
+
+
 class TickStats:
     """Ring buffer of tick deviations (s) with summary statistics."""
 

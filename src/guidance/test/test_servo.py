@@ -2,7 +2,7 @@ import threading
 
 import numpy as np
 
-from guidance.servo import ServoLoop, TickStats
+from guidance.servo import RateDivider, ServoLoop, TickStats
 
 
 def test_deadlines_are_absolute_and_evenly_spaced():
@@ -66,3 +66,24 @@ def test_tick_stats_windows():
     assert second['ticks'] == 3 and second['within'] == 1.0
     assert second['max'] == 0.0004
     assert stats.take_window()['ticks'] == 0
+
+
+def test_rate_divider_keeps_the_stream_rate_when_servo_ticks_are_skipped():
+    divider = RateDivider(0.004, 0.001)
+    # a third of the servo ticks skipped, up to two in a row
+    ticks = [k for k in range(4000) if k % 5 != 2 and k % 7 != 3]
+    due = [k for k in ticks if divider.due(k * 0.001)]
+    assert len(due) == 1000  # one message per 4 ms period, as without skips
+    assert np.all(np.diff(due) <= 7)
+    assert len(ticks) // 4 < 700  # every 4th tick that ran: over 30 % of the messages lost
+
+
+def test_rate_divider_restarts_after_a_stall_instead_of_bursting():
+    divider = RateDivider(0.004, 0.001)
+    ticks = [k for k in [*range(0, 8), *range(30, 40)] if divider.due(k * 0.001)]
+    assert ticks == [0, 4, 30, 34, 38]
+
+
+def test_rate_divider_at_a_rate_that_does_not_divide_the_servo_rate():
+    divider = RateDivider(1.0 / 300.0, 0.001)
+    assert sum(divider.due(k * 0.001) for k in range(3000)) == 900
