@@ -162,11 +162,11 @@ class NNSkill(SkillEstimator):
         return np.tanh(Xs @ self.w1_ + self.b1_) @ self.w2_member_ + self.b2_
 
     def _save_model(self, directory: Path) -> list[str]:
+        # One packed parameter vector (w1 row-major, b1, w2, b2) and the kept hidden sizes:
+        # each tensor of a legacy-format state_dict costs about 100 bytes of pickle framing.
+        params = np.concatenate([self.w1_.ravel(), self.b1_, self.w2_, self.b2_])
         state = {
-            'w1': torch.as_tensor(self.w1_, dtype=torch.float32),
-            'b1': torch.as_tensor(self.b1_, dtype=torch.float32),
-            'w2': torch.as_tensor(self.w2_, dtype=torch.float32),
-            'b2': torch.as_tensor(self.b2_, dtype=torch.float32),
+            'params': torch.as_tensor(params, dtype=torch.float32),
             'hidden': torch.as_tensor(self.hidden_, dtype=torch.int16),
         }
         torch.save(state, directory / WEIGHTS, _use_new_zipfile_serialization=False)
@@ -174,10 +174,17 @@ class NNSkill(SkillEstimator):
 
     def _load_model(self, directory: Path, meta: dict) -> None:
         state = torch.load(directory / WEIGHTS, weights_only=True)
-        self.w1_, self.b1_, self.w2_, self.b2_ = (
-            state[k].double().numpy() for k in ('w1', 'b1', 'w2', 'b2')
-        )
-        self.hidden_ = [int(h) for h in state['hidden']]
+        hidden = [int(h) for h in state['hidden']]
+        units, n_features = sum(hidden), self.n_features
+        params = state['params'].double().numpy()
+        expected = n_features * units + 2 * units + len(hidden)
+        if params.size != expected:
+            raise ValueError(f'{directory / WEIGHTS} holds {params.size} parameters; hidden '
+                             f'sizes {hidden} with {n_features} inputs need {expected}')
+        split = np.cumsum([n_features * units, units, units])
+        w1, self.b1_, self.w2_, self.b2_ = np.split(params, split)
+        self.w1_ = w1.reshape(n_features, units)
+        self.hidden_ = hidden
         self._set_blocks()
         self.candidates_ = meta.get('candidates', [])
         self.val_error_ = meta.get('val_error', [])

@@ -52,3 +52,12 @@ def test_nn_save_load_round_trip(tmp_path, fitted):
     assert np.allclose(loaded.predict(X), fitted.predict(X), atol=1e-5)
     assert meta['model_bytes'] == (tmp_path / WEIGHTS).stat().st_size
     assert meta['model_bytes'] < 4096
+
+
+def test_weights_that_do_not_fit_the_hidden_sizes_are_refused(tmp_path, fitted):
+    fitted.save(tmp_path)
+    state = torch.load(tmp_path / WEIGHTS, weights_only=True)
+    state['params'] = state['params'][:-1]
+    torch.save(state, tmp_path / WEIGHTS)
+    with pytest.raises(ValueError, match='parameters'):
+        NNSkill.load(tmp_path)
