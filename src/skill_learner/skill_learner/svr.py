@@ -13,14 +13,16 @@ stacked set evenly would thin the on-path samples that define the letter); with 
 they bound the number of support vectors and so the model size. The search runs on
 ``search_samples`` of them with the looser stopping tolerance ``search_tol`` (LIBSVM -e),
 the final models with LIBSVM's default 1e-3.
-Model files are LIBSVM's own format with ``sv_digits`` significant digits per support-vector
-value and ``coef_digits`` per coefficient (:func:`compact_model_file`). Per-tick prediction
-evaluates the kernel expansion in numpy from the support vectors of the saved and reloaded
-LIBSVM models, so it predicts with exactly what the files hold.
+Model files are LIBSVM's own format, support-vector values rounded to ``sv_decimals``
+decimal places (for a unit-weight feature) and coefficients to ``coef_digits`` significant
+digits (:func:`compact_model_file`). Per-tick prediction evaluates the kernel expansion in
+numpy from the support vectors of the saved and reloaded LIBSVM models, so it predicts with
+exactly what the files hold.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import ctypes
 from pathlib import Path
 from typing import Any
@@ -115,19 +117,40 @@ def expansion(X: np.ndarray, sv: np.ndarray, coef: np.ndarray, rho: np.ndarray |
     return np.exp(-gamma * np.maximum(d2, 0.0)) @ coef - rho
 
 
-def compact_model_file(path: Path, sv_digits: int, coef_digits: int) -> None:
-    """Rewrite a LIBSVM model file with ``sv_digits`` / ``coef_digits`` significant digits.
+def fixed_point(value: float, decimals: int) -> str:
+    """``value`` rounded to ``decimals`` (>= 1) decimal places in its shortest form.
 
-    LIBSVM writes support-vector values with 8 and coefficients with 17 significant digits;
-    the scaled features need far fewer. The file stays in LIBSVM's own format (svm-predict
-    reads it); whoever loads it predicts with exactly the values it holds.
+    Trailing zeros and the leading zero of a magnitude below 1 are dropped (C's strtod, which
+    LIBSVM reads with, takes ``.5`` and ``-.5``); a value that rounds to zero gives ``'0'``.
+    """
+    text = f'{value:.{decimals}f}'.rstrip('0').rstrip('.')
+    if text in ('', '-0'):
+        return '0'
+    if text.startswith(('0.', '-0.')):
+        text = text.replace('0.', '.', 1)
+    return text
+
+
+def compact_model_file(path: Path, sv_decimals: Sequence[int], coef_digits: int) -> None:
+    """Rewrite a LIBSVM model file, feature j of the support vectors to ``sv_decimals[j]``.
+
+    LIBSVM writes support-vector values with 8 significant digits and coefficients with 17.
+    The features share one kernel distance, so their precision is set in absolute terms, a
+    number of decimals per feature (:meth:`SVRSkill.feature_decimals`); entries that round to
+    zero are left out, as LIBSVM's sparse format allows. Coefficients keep ``coef_digits``
+    significant digits: they reach C, and the expansion sums large ones of both signs. The
+    file stays in LIBSVM's own format (svm-predict reads it); whoever loads it predicts with
+    exactly the values it holds.
     """
     header, _, body = path.read_text().partition('\nSV\n')
     lines = []
     for line in body.splitlines():
         coef, *entries = line.split()
-        values = [f'{index}:{float(value):.{sv_digits}g}'
-                  for index, value in (entry.split(':') for entry in entries)]
+        values = []
+        for index, value in (entry.split(':') for entry in entries):
+            text = fixed_point(float(value), sv_decimals[int(index) - 1])
+            if text != '0':
+                values.append(f'{index}:{text}')
         lines.append(' '.join([f'{float(coef):.{coef_digits}g}', *values]))
     path.write_text(header + '\nSV\n' + '\n'.join(lines) + '\n')
 
@@ -138,14 +161,14 @@ class SVRSkill(SkillEstimator):
     learner = 'svr'
 
     def __init__(
-        self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.05,
-        path_stride: int = 3, aug_samples: int = 100, search_samples: int = 300,
-        search_tol: float = 0.01, refine_top: int = 2, sv_digits: int = 6,
+        self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.065,
+        path_stride: int = 6, aug_samples: int = 100, search_samples: int = 300,
+        search_tol: float = 0.01, refine_top: int = 2, sv_decimals: int = 6,
         coef_digits: int = 8, n_jobs: int = 2, **common: Any,
     ) -> None:
         """Search, sample and storage settings; ``common`` goes to :class:`SkillEstimator`."""
         super().__init__(**common)
-        self.sv_digits = sv_digits
+        self.sv_decimals = sv_decimals
         self.coef_digits = coef_digits
         self.kernel = kernel
         self.search = search
@@ -283,11 +306,22 @@ class SVRSkill(SkillEstimator):
         return self.scaler_y_.inverse_transform(out)
 
     # persistence -------------------------------------------------------------------
+    def feature_decimals(self) -> list[int]:
+        """Decimals kept per feature in the model files, from the feature weights.
+
+        Rounding feature j by d moves an RBF kernel value by up to about 4 gamma w_j d (w_j:
+        the feature's weight, its half range): each feature gets the decimals that bound this
+        as ``sv_decimals`` do for a unit-weight position, so V_prev (weight 0.03) keeps fewer
+        and the time input (weight 8) more.
+        """
+        weights = self.scaler_x_.weights or [1.0] * self.n_features
+        return [max(1, int(np.ceil(self.sv_decimals + np.log10(w) - 1e-9))) for w in weights]
+
     def _save_model(self, directory: Path) -> list[str]:
         names = [f'axis_{axis}.model' for axis in AXES[: len(self.models_)]]
         for name, model in zip(names, self.models_):
             svm_save_model(str(directory / name), model)
-            compact_model_file(directory / name, self.sv_digits, self.coef_digits)
+            compact_model_file(directory / name, self.feature_decimals(), self.coef_digits)
         self.models_ = [svm_load_model(str(directory / name)) for name in names]
         self._extract()
         return names

@@ -4,7 +4,7 @@ from libsvm.svmutil import svm_load_model
 import numpy as np
 import pytest
 
-from skill_learner.svr import SVRSkill
+from skill_learner.svr import SVRSkill, fixed_point
 
 
 @pytest.fixture(scope='module')
@@ -74,3 +74,12 @@ def test_compact_files_are_smaller_and_predict_the_same(tmp_path, demo_3):
     speed = np.max(np.abs(before))
     assert np.max(np.abs(model.predict(X) - before)) < 1e-3 * speed  # 0.1 % of top speed
     assert meta['n_sv'] == [len(sv) for sv in model.sv_]
+
+
+@pytest.mark.parametrize('value, text', [
+    (0.5, '.5'), (-0.000908246, '-.000908'), (3.4567891, '3.456789'), (-7.25, '-7.25'),
+    (10.0, '10'), (4e-7, '0'), (-4e-7, '0'), (6e-7, '.000001'),
+])
+def test_fixed_point_is_shortest_and_rounds_absolutely(value, text):
+    assert fixed_point(value, 6) == text
+    assert abs(float(text) - value) <= 5e-7
