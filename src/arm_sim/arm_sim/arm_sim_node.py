@@ -89,6 +89,9 @@ class ArmSimNode(Node):
             'rate', 'gui', 'max_speed', 'reject_speed', 'dls_damping', 'stale_timeout',
             'contact_tolerance', 'ink_rate', 'home_joint_positions'))
         self.period = 1.0 / self.rate
+        # Ink goes out from the tick, after the status: a timer of its own could fire just
+        # before a tick and delay its status by the marker's cost.
+        self._ink_every = max(1, round(self.rate / ink_rate))
         self.sim = WritingArmSim(gui=gui, max_speed=self.max_speed, dls_damping=damping,
                                  home=self._home(), contact_tolerance=tolerance)
         self._command: tuple[object, np.ndarray] | None = None
@@ -113,7 +116,6 @@ class ArmSimNode(Node):
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/save_ink', self._on_save_ink)
         self.create_timer(self.period, self._on_tick)
-        self.create_timer(1.0 / ink_rate, self._publish_ink)
         self._clear_ink_markers()
         self.get_logger().info(
             f'arm_sim ready: {self.rate:.0f} Hz, max speed {self.max_speed} m/s, home tip '
@@ -178,8 +180,10 @@ class ArmSimNode(Node):
         self._moving = bool(np.any(command != 0.0))
         state = self.sim.step(command, step_s)
         self._publish_state(state)
-        elapsed = time.perf_counter() - started
         self._ticks += 1
+        if self._ticks % self._ink_every == 0:
+            self._publish_ink()
+        elapsed = time.perf_counter() - started
         self._step_ms.append(elapsed * 1e3)
         if elapsed > self.period:
             self._overruns += 1
