@@ -169,6 +169,10 @@ class SkillEstimator:
         if meta.get('learner') != cls.learner:
             found = meta.get('learner')
             raise ValueError(f'{directory} holds a {found!r} model, not {cls.learner}')
+        unknown = sorted(set(meta['params']) - set(cls().get_params()))
+        if unknown:
+            raise ValueError(f'{directory} was written by another version of skill_learner '
+                             f'(unknown parameters {unknown}); train it again')
         model = cls(**meta['params'])
         model.scaler_x_ = MinMaxScaler.from_dict(meta['scaler_x'])
         model.scaler_y_ = MinMaxScaler.from_dict(meta['scaler_y'])

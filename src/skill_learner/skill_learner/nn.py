@@ -174,6 +174,9 @@ class NNSkill(SkillEstimator):
 
     def _load_model(self, directory: Path, meta: dict) -> None:
         state = torch.load(directory / WEIGHTS, weights_only=True)
+        if set(state) != {'params', 'hidden'}:
+            raise ValueError(f'{directory / WEIGHTS} holds {sorted(state)}, not the packed '
+                             "'params' and 'hidden' (another version of skill_learner?)")
         hidden = [int(h) for h in state['hidden']]
         units, n_features = sum(hidden), self.n_features
         params = state['params'].double().numpy()

@@ -61,3 +61,10 @@ def test_weights_that_do_not_fit_the_hidden_sizes_are_refused(tmp_path, fitted):
     torch.save(state, tmp_path / WEIGHTS)
     with pytest.raises(ValueError, match='parameters'):
         NNSkill.load(tmp_path)
+
+
+def test_weights_of_another_layout_are_refused(tmp_path, fitted):
+    fitted.save(tmp_path)
+    torch.save({'w1': torch.zeros(7, 4), 'hidden': torch.tensor([4])}, tmp_path / WEIGHTS)
+    with pytest.raises(ValueError, match='packed'):
+        NNSkill.load(tmp_path)

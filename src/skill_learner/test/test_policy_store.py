@@ -94,3 +94,12 @@ def test_store_rejects_bad_names(tmp_path, svr_3):
         model_dir(tmp_path, '../x', 'svr', True)
     with pytest.raises(ValueError, match='unknown learner'):
         model_dir(tmp_path, '3', 'knn', True)
+
+
+def test_a_model_of_another_version_is_refused_by_name(tmp_path, svr_3):
+    path, _ = save_model(svr_3, tmp_path, '3')
+    meta = read_metadata(path)
+    meta['params']['sv_digits'] = 6  # a storage setting this version no longer has
+    (path / 'metadata.json').write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"another version.*'sv_digits'"):
+        load_model(path)
