@@ -117,13 +117,10 @@ class Topics:
         self.graph = graph
         self._lock = threading.Lock()
         self.pose: np.ndarray | None = None
-        #: /omni/pose messages received (a new device's stream has reached this client).
-        self.device_poses = 0
         self._states: dict[str, tuple[int, dict]] = {t: (0, {}) for t in self.STATE_TOPICS}
         self._twist_type = TwistStamped
         node = graph.node
         node.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, STREAM_QOS)
-        node.create_subscription(PoseStamped, '/omni/pose', self._on_device_pose, STREAM_QOS)
         for topic in self.STATE_TOPICS:
             node.create_subscription(String, topic, lambda m, t=topic: self._on_state(t, m),
                                      LATCHED_QOS)
@@ -134,9 +131,24 @@ class Topics:
         with self._lock:
             self.pose = np.array([p.x, p.y, p.z])
 
-    def _on_device_pose(self, msg) -> None:
-        with self._lock:
-            self.device_poses += 1
+    def wait_device_poses(self, count: int, timeout: float) -> None:
+        """Wait until ``count`` /omni/pose messages of the running device reach this client.
+
+        Subscribed only while waiting: the device streams at 500 Hz, and a subscription kept
+        for the whole run costs the 2 cores the guidance servo needs during the trials.
+        """
+        from geometry_msgs.msg import PoseStamped
+
+        from haptic_teleop.ros_util import STREAM_QOS
+
+        received = []
+        sub = self.graph.node.create_subscription(
+            PoseStamped, '/omni/pose', lambda msg: received.append(None), STREAM_QOS)
+        try:
+            self.graph.wait(lambda: len(received) >= count, timeout,
+                            "the new omni_device's /omni/pose")
+        finally:
+            self.graph.node.destroy_subscription(sub)
 
     def _on_state(self, topic: str, msg) -> None:
         try:
@@ -410,9 +422,7 @@ class Experiment:
         self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter))
         # A loaded machine can take seconds to match a new publisher: the recorder must hear
         # the new device before its hand moves, or the bag misses the head of the letter.
-        seen = self.topics.device_poses
-        self.graph.wait(lambda: self.topics.device_poses > seen + 10, 30.0,
-                        "the new omni_device's /omni/pose")
+        self.topics.wait_device_poses(10, 30.0)
         if learner is not None:
             self.load_skill(letter, learner, True)
             self.reset_arm(start)
