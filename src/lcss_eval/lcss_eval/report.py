@@ -28,6 +28,8 @@ PAPER: dict[str, dict[str, dict[str, float | None]]] = {
 }
 LEARNERS = ('nn', 'svr')
 LABELS = {'nn': 'NN', 'svr': 'SVR'}
+#: Bytes per kB in the tables, as file managers count them (the paper does not say which).
+KB = 1024
 
 
 def _fmt(value: float | None, spec: str, missing: str = 'n/a') -> str:
@@ -63,15 +65,15 @@ def _entries(report: dict, needs: str | None = None):
 def tables_markdown(report: dict[str, Any]) -> str:
     """Tables I-III (ours beside the paper's) plus the distance, novice and no-time tables."""
     letters = list(report['letters'])
-    lines = ['### Table I: model size (kB)', '']
+    lines = [f'### Table I: model size (kB = {KB} bytes)', '']
     rows = []
     for letter in letters:
         cells = [letter]
         for learner in LEARNERS:
             entry = _entry(report, letter, learner)
-            ours = None if entry is None else entry['model_bytes'] / 1000
+            ours = None if entry is None else entry['model_bytes'] / KB
             cells += [_fmt(ours, '.1f'), _paper('model_kb', learner, letter)]
-        raw = report['letters'][letter]['expert']['raw_bytes'] / 1000
+        raw = report['letters'][letter]['expert']['raw_bytes'] / KB
         cells += [f'{raw:.1f}', _paper('model_kb', 'raw', letter)]
         rows.append(cells)
     lines += _table(['letter', 'NN ours', 'NN paper', 'SVR ours', 'SVR paper',
@@ -239,7 +241,7 @@ def plot_bars(report: dict, fig_dir: Path) -> list[Path]:
     letters = list(report['letters'])
     written = []
     for key, title, unit, name, scale in (
-            ('model_bytes', 'Table I: model size', 'kB', 'table1_model_size.png', 1e-3),
+            ('model_bytes', 'Table I: model size', 'kB', 'table1_model_size.png', 1.0 / KB),
             ('train_s', 'Table II: training time', 's', 'table2_training_time.png', 1.0)):
         paper_key = 'model_kb' if key == 'model_bytes' else 'train_s'
         fig, ax = plt.subplots(figsize=(7, 4))

@@ -30,11 +30,11 @@ def synthetic_report(tmp_path):
         t, xyz = synthetic_letter(offset)
         save_npz(traj / f'3_robot_{learner}.npz', t, xyz)
         entries[learner] = dict(score((te, xe), (t, xyz)), duration_s=3.0, train_s=1.5,
-                                model_bytes=2100, novice_unguided=score((te, xe), (t, xyz)),
+                                model_bytes=2150, novice_unguided=score((te, xe), (t, xyz)),
                                 novice_guided=score((te, xe), (te, xe)),
                                 no_time=dict(score((te, xe), (t, xyz)), duration_s=3.0,
                                              stopped=True))
-    return {'letters': {'3': {'expert': {'demos': 1, 'raw_bytes': 27000, 'duration_s': 3.0},
+    return {'letters': {'3': {'expert': {'demos': 1, 'raw_bytes': 27648, 'duration_s': 3.0},
                               'learners': entries}}, 'notes': ['synthetic']}
 
 
