@@ -3,8 +3,9 @@
 Inputs: /skill/target (PoseStamped, arm_base) with /arm/cmd_vel (TwistStamped, arm_base),
 mapped into the device frame with the inverse workspace map; /omni/pose and /omni/twist.
 A servo thread runs :class:`guidance.renderer.ForceRenderer` at ``servo_rate`` (1 kHz) and
-publishes on /omni/force (WrenchStamped, omni) at ``publish_rate``, from the first servo tick
-of each period (:class:`guidance.servo.RateDivider`: skipped servo ticks lose no message).
+publishes on /omni/force (WrenchStamped, omni) at ``publish_rate`` (at most ``servo_rate``),
+from the servo tick that starts each period (:class:`guidance.servo.RateDivider`: skipped
+servo ticks lose no message).
 Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second); the
 learned path and the current force to /guidance/markers (MarkerArray, 10 Hz). A zero force
 is published on shutdown.
@@ -131,7 +132,7 @@ class GuidanceNode(Node):
         self.get_logger().info(
             f'guidance: mode {mode}, K {values["stiffness"]} N/m, B {values["damping"]} N s/m, '
             f'limit {values["force_limit"]} N, servo {servo_rate:.0f} Hz, '
-            f'/omni/force at {values["publish_rate"]:.0f} Hz')
+            f'/omni/force at {min(values["publish_rate"], servo_rate):.0f} Hz')
 
     # parameters ------------------------------------------------------------------------
     def _config(self) -> RendererConfig:

@@ -22,11 +22,13 @@ import numpy as np
 class RateDivider:
     """Picks the ticks of a fast loop that start each period of a slower stream.
 
-    ``due(deadline)`` is true for the first tick at or after each multiple of ``period``
-    (counted from the first tick), so a stream published from a 1 kHz servo keeps its own
-    rate when single servo ticks are skipped; counting ticks would lose one message for every
-    ``period`` of them. Only a stall longer than a whole period loses messages: the schedule
-    then restarts at the late tick instead of bursting.
+    ``due(deadline)`` is true for the tick nearest to (within half a tick of) or first after
+    each multiple of ``period``, counted from the first tick, so a stream published from a
+    1 kHz servo keeps its own rate when single servo ticks are skipped; publishing every
+    ``period / tick_period``-th tick that ran would lose one message per that many skipped
+    ticks. Only a stall longer than a whole period loses messages: the schedule then restarts
+    at the late tick instead of bursting. A ``period`` shorter than the tick makes every tick
+    due.
     """
 
     def __init__(self, period: float, tick_period: float) -> None:

@@ -74,8 +74,7 @@ def test_rate_divider_keeps_the_stream_rate_when_servo_ticks_are_skipped():
     ticks = [k for k in range(4000) if k % 5 != 2 and k % 7 != 3]
     due = [k for k in ticks if divider.due(k * 0.001)]
     assert len(due) == 1000  # one message per 4 ms period, as without skips
-    assert np.all(np.diff(due) <= 7)
-    assert len(ticks) // 4 < 700  # every 4th tick that ran: over 30 % of the messages lost
+    assert np.all(np.diff(due) <= 7)  # (every 4th tick that ran: 685 messages)
 
 
 def test_rate_divider_restarts_after_a_stall_instead_of_bursting():

@@ -30,7 +30,7 @@ def synthetic_report(tmp_path):
         t, xyz = synthetic_letter(offset)
         save_npz(traj / f'3_robot_{learner}.npz', t, xyz)
         entries[learner] = dict(score((te, xe), (t, xyz)), duration_s=3.0, train_s=1.5,
-                                model_bytes=2150, novice_unguided=score((te, xe), (t, xyz)),
+                                model_bytes=2253, novice_unguided=score((te, xe), (t, xyz)),
                                 novice_guided=score((te, xe), (te, xe)),
                                 no_time=dict(score((te, xe), (t, xyz)), duration_s=3.0,
                                              stopped=True))
@@ -40,7 +40,7 @@ def synthetic_report(tmp_path):
 
 def test_tables_hold_ours_beside_the_paper(tmp_path):
     text = rep.tables_markdown(synthetic_report(tmp_path))
-    assert '| 3 | 2.1 | 2 | 2.1 | 17 | 27.0 | 27 |' in text
+    assert '| 3 | 2.2 | 2 | 2.2 | 17 | 27.0 | 27 |' in text  # 2253 bytes: 2.3 kB of 1000
     assert '| 3 | 100.0 |' in text and '| 65.7 |' in text and '| 87.7 |' in text
     assert '| 3 | NN | 100.0 | 100.0 | +0.0 |' in text  # unguided = the 0.5 mm copy
     assert 'SVR paper' in text

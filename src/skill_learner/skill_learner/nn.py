@@ -178,6 +178,9 @@ class NNSkill(SkillEstimator):
             raise ValueError(f'{directory / WEIGHTS} holds {sorted(state)}, not the packed '
                              "'params' and 'hidden' (another version of skill_learner?)")
         hidden = [int(h) for h in state['hidden']]
+        if len(hidden) != 3 or min(hidden) < 1:
+            raise ValueError(f'{directory / WEIGHTS}: hidden sizes {hidden}, expected three '
+                             'positive ones (x, y, z)')
         units, n_features = sum(hidden), self.n_features
         params = state['params'].double().numpy()
         expected = n_features * units + 2 * units + len(hidden)

@@ -124,7 +124,7 @@ def fixed_point(value: float, decimals: int) -> str:
     LIBSVM reads with, takes ``.5`` and ``-.5``); a value that rounds to zero gives ``'0'``.
     """
     text = f'{value:.{decimals}f}'.rstrip('0').rstrip('.')
-    if text in ('', '-0'):
+    if text == '-0':
         return '0'
     if text.startswith(('0.', '-0.')):
         text = text.replace('0.', '.', 1)
@@ -315,7 +315,8 @@ class SVRSkill(SkillEstimator):
         and the time input (weight 8) more.
         """
         weights = self.scaler_x_.weights or [1.0] * self.n_features
-        return [max(1, int(np.ceil(self.sv_decimals + np.log10(w) - 1e-9))) for w in weights]
+        return [max(1, int(np.ceil(self.sv_decimals + np.log10(w) - 1e-9))) if w > 0 else 1
+                for w in weights]
 
     def _save_model(self, directory: Path) -> list[str]:
         names = [f'axis_{axis}.model' for axis in AXES[: len(self.models_)]]

@@ -1,5 +1,7 @@
 """SVRSkill: numpy kernel expansion equals LIBSVM, fast search close to exhaustive, files."""
 
+from types import SimpleNamespace
+
 from libsvm.svmutil import svm_load_model
 import numpy as np
 import pytest
@@ -78,8 +80,25 @@ def test_compact_files_are_smaller_and_predict_the_same(tmp_path, demo_3):
 
 @pytest.mark.parametrize('value, text', [
     (0.5, '.5'), (-0.000908246, '-.000908'), (3.4567891, '3.456789'), (-7.25, '-7.25'),
-    (10.0, '10'), (4e-7, '0'), (-4e-7, '0'), (6e-7, '.000001'),
+    (10.0, '10'), (4e-7, '0'), (-4e-7, '0'), (6e-7, '.000001'), (0.9999996, '1'),
 ])
 def test_fixed_point_is_shortest_and_rounds_absolutely(value, text):
     assert fixed_point(value, 6) == text
     assert abs(float(text) - value) <= 5e-7
+
+
+def test_files_keep_the_decimals_of_each_feature_and_leave_zeros_out(tmp_path, fitted):
+    assert fitted.feature_decimals() == [6, 6, 6, 5, 5, 5, 7]  # weights 1, 0.03, 8
+    fitted.save(tmp_path)
+    entries = [entry.split(':') for line in (tmp_path / 'axis_x.model').read_text()
+               .partition('\nSV\n')[2].splitlines() for entry in line.split()[1:]]
+    assert entries
+    for index, value in entries:
+        assert float(value) != 0.0
+        assert len(value.partition('.')[2]) <= fitted.feature_decimals()[int(index) - 1]
+
+
+def test_a_zero_feature_weight_keeps_one_decimal():
+    model = SVRSkill(vel_weight=0.0)
+    model.scaler_x_ = SimpleNamespace(weights=[1.0] * 3 + [0.0] * 3 + [8.0])
+    assert model.feature_decimals() == [6, 6, 6, 1, 1, 1, 7]
