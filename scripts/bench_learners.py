@@ -34,6 +34,7 @@ from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.trajectory import Trajectory
 from haptic_teleop.workspace import default_map
 from lcss_eval.metrics import score
+from lcss_eval.report import KB
 from skill_learner.model_store import save_model
 from skill_learner.nn import NNSkill
 from skill_learner.policy import SkillPolicy, rollout
@@ -150,7 +151,7 @@ def bench_letter(letter: str, args: argparse.Namespace, store: Path) -> dict:
         key = (learner if use_time else f'{learner}_notime') + ('_fullbatch' if extra else '')
         out['learners'][key] = row
         print(f'  {letter} {key}: {row["training_time_s"]:.2f} s, '
-              f'{row["model_bytes"] / 1024:.1f} kB, LCSS {row["lcss_expert_start"]:.3f}',
+              f'{row["model_bytes"] / KB:.1f} kB, LCSS {row["lcss_expert_start"]:.3f}',
               flush=True)
     if 'svr' in args.learners and letter in args.exhaustive:
         out['search'] = bench_search(demos, args)
@@ -191,7 +192,7 @@ def print_table(results: dict) -> None:
             p_size, p_time, p_lcss = paper if paper else (None, None, None)
             fmt = (lambda v, f: f'{v:{f}}' if v is not None else '-')  # noqa: E731
             print(f'{letter:6} {key:11} {row["training_time_s"]:8.2f} {fmt(p_time, "6.2f"):>6} '
-                  f'{row["model_bytes"] / 1024:6.1f} {fmt(p_size, "6.0f"):>6} '
+                  f'{row["model_bytes"] / KB:6.1f} {fmt(p_size, "6.0f"):>6} '
                   f'{100 * row["lcss_expert_start"]:6.1f} '
                   f'{100 * row["lcss_2_5_expert_start"]:6.1f} '
                   f'{100 * row["lcss_perturbed_min"]:6.1f} '

@@ -56,13 +56,18 @@ class SkillEstimator:
         self.progress: Progress | None = None
 
     # scikit-learn style parameter access ------------------------------------------------
-    def get_params(self) -> dict:
-        """Return the constructor parameters (the subclass's and the common ones) and values."""
+    @classmethod
+    def param_names(cls) -> list[str]:
+        """Names of the constructor parameters: the subclass's, then the common ones."""
         names = []
-        for init in (type(self).__init__, SkillEstimator.__init__):
+        for init in (cls.__init__, SkillEstimator.__init__):
             code = init.__code__
             names += [n for n in code.co_varnames[1: code.co_argcount] if n not in names]
-        return {name: getattr(self, name) for name in names}
+        return names
+
+    def get_params(self) -> dict:
+        """Return the constructor parameters (the subclass's and the common ones) and values."""
+        return {name: getattr(self, name) for name in self.param_names()}
 
     @property
     def n_features(self) -> int:
@@ -169,7 +174,7 @@ class SkillEstimator:
         if meta.get('learner') != cls.learner:
             found = meta.get('learner')
             raise ValueError(f'{directory} holds a {found!r} model, not {cls.learner}')
-        unknown = sorted(set(meta['params']) - set(cls().get_params()))
+        unknown = sorted(set(meta['params']) - set(cls.param_names()))
         if unknown:
             raise ValueError(f'{directory} was written by another version of skill_learner '
                              f'(unknown parameters {unknown}); train it again')
