@@ -105,6 +105,23 @@ class ClientNode:
         self._thread.join(5)
 
 
+class StartLog:
+    """When each node process of a graph started, to tell which servers may have restarted."""
+
+    def __init__(self) -> None:
+        self._by_node: dict[str, float] = {}
+        self.latest = 0.0
+
+    def record(self, exe: str, at: float) -> None:
+        """Console script ``exe`` (``X_node``, which runs node ``X``) started at ``at``."""
+        self._by_node[exe.removesuffix('_node')] = at
+        self.latest = max(self.latest, at)
+
+    def server_of(self, service: str) -> float:
+        """Start of the node serving ``/node/name``; of the latest process if not known."""
+        return self._by_node.get(service.strip('/').split('/')[0], self.latest)
+
+
 class Graph:
     """Node processes of one run plus an rclpy client node spun in a background thread."""
 
@@ -125,7 +142,7 @@ class Graph:
         self.procs: dict[str, subprocess.Popen] = {}
         self._clients: dict[tuple, Any] = {}
         self._settled: dict[tuple, float] = {}
-        self._last_start = 0.0
+        self._starts = StartLog()
         self.client_node = ClientNode('skill_experiment')
 
     @property
@@ -147,7 +164,7 @@ class Graph:
                                     stdin=subprocess.DEVNULL, env=self.env,
                                     preexec_fn=die_with_parent)
         self.procs[exe] = proc
-        self._last_start = time.monotonic()
+        self._starts.record(exe, time.monotonic())
         return proc
 
     def log_tail(self, exe: str, chars: int = 3000) -> str:
@@ -206,9 +223,11 @@ class Graph:
         if key not in self._clients:
             self._clients[key] = self.node.create_client(srv_type, service)
         client = self._clients[key]
-        # A process started since this client last settled may be a restarted server that
-        # is already discovered (ready) but has not discovered the client yet.
-        if not client.service_is_ready() or self._settled.get(key, -1.0) < self._last_start:
+        # A server restarted since this client last settled may be discovered (ready) but may
+        # not have discovered the client yet. Only that server's start counts: a wait after
+        # every start would delay, say, a skill's start behind the novice device's.
+        settled = self._settled.get(key, -1.0)
+        if not client.service_is_ready() or settled < self._starts.server_of(service):
             self.wait(client.service_is_ready, timeout, f'service {service}')
             time.sleep(CLIENT_SETTLE_S)
             self._settled[key] = time.monotonic()

@@ -1,4 +1,4 @@
-"""Graph process handling: node processes do not outlive a killed runner."""
+"""Graph process handling: node processes do not outlive a killed runner; server restarts."""
 
 import os
 import signal
@@ -6,6 +6,8 @@ import subprocess
 import sys
 import textwrap
 import time
+
+from haptic_teleop.graph import StartLog
 
 RUNNER = textwrap.dedent("""
     import subprocess, sys, time
@@ -36,3 +38,16 @@ def test_children_die_when_the_runner_is_killed() -> None:
     while alive(child) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not alive(child)
+
+
+def test_only_the_servers_own_restart_makes_its_clients_settle_again() -> None:
+    starts = StartLog()
+    starts.record('skill_learner_node', 10.0)
+    starts.record('omni_device_node', 20.0)
+    assert starts.server_of('/skill_learner/start') == 10.0
+    assert starts.server_of('/omni_device/start') == 20.0
+    assert starts.server_of('omni_device/set_parameters') == 20.0
+    # A service of a node this graph did not start: any start may have been its server's.
+    assert starts.server_of('/elsewhere/go') == 20.0
+    starts.record('skill_learner_node', 30.0)
+    assert starts.server_of('/skill_learner/start') == 30.0
