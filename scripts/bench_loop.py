@@ -91,9 +91,9 @@ def run_command_publisher() -> int:
             self.cmd_pub.publish(cmd)
             self.target_pub.publish(target)
 
-    # On the executor skill_learner_node gets (its ~/train is a coroutine), so the loop is timed
-    # with the command source the real graph has.
-    return ros_util.run_node(CommandPublisher, coroutines=True)
+    # On the executor skill_learner_node streams on, so the loop is timed with the command
+    # source the real graph has.
+    return ros_util.run_node(CommandPublisher)
 
 
 # --------------------------------------------------------------------------------------

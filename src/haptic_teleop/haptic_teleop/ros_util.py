@@ -160,16 +160,16 @@ def all_finite(values: Sequence[float]) -> bool:
 EXECUTOR_ENV = 'HAPTIC_EXECUTOR'
 
 
-def make_executor(context: Context | None = None, coroutines: bool = False) -> Executor:
+def make_executor(context: Context | None = None) -> Executor:
     """Return the executor a node spins on (see :data:`EXECUTOR_ENV`).
 
     rclpy's EventsExecutor (``rclpy.experimental``, C++ event queue and timers) halves the
     CPU of a 100 Hz node against the SingleThreadedExecutor, which rebuilds its wait set in
     Python on every spin, and fires timers on time (scripts/bench_loop.py measures both).
-    In Jazzy it runs neither coroutine callbacks nor guard conditions: a node that awaits in
-    a callback (``coroutines``) gets the SingleThreadedExecutor.
+    In Jazzy (rclpy 7.1.6) it runs neither coroutine callbacks (ros2/rclpy#1473) nor guard
+    conditions: such callbacks belong on a helper node (``run_node``'s ``helper_nodes``).
     """
-    choice = 'single' if coroutines else os.environ.get(EXECUTOR_ENV, 'events')
+    choice = os.environ.get(EXECUTOR_ENV, 'events')
     if choice == 'events':
         return EventsExecutor(context=context)
     if choice == 'single':
@@ -181,15 +181,16 @@ def run_node(
     node_factory: Callable[[], Node],
     args: Sequence[str] | None = None,
     on_shutdown: Callable[[Node], None] | None = None,
-    coroutines: bool = False,
+    helper_nodes: Callable[[Node], Sequence[Node]] | None = None,
 ) -> int:
     """Create a node, spin it on a single-threaded executor and shut down cleanly.
 
     SIGINT and SIGTERM stop the spin while the context is still valid, so ``on_shutdown``
     can still publish (guidance sends an explicit zero force) before the node is destroyed.
     A node whose construction fails (for example an out-of-range parameter) logs the reason
-    and the process exits with status 2. ``coroutines``: the node has ``async`` callbacks
-    (see :func:`make_executor`).
+    and the process exits with status 2. ``helper_nodes(node)``: nodes that hold the node's
+    ``async`` callbacks and guard conditions, spun on a SingleThreadedExecutor in a thread
+    of their own (see :func:`make_executor`).
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # A signal only sets a flag: raised inside a callback, KeyboardInterrupt would be caught
@@ -198,11 +199,16 @@ def run_node(
     signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
     signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     node = None
+    helpers = SingleThreadedExecutor()
     status = 0
     try:
         node = node_factory()
-        executor = make_executor(coroutines=coroutines)
+        executor = make_executor()
         executor.add_node(node)
+        for helper in helper_nodes(node) if helper_nodes is not None else ():
+            helpers.add_node(helper)
+        if helpers.get_nodes():
+            threading.Thread(target=helpers.spin, name='helper-nodes', daemon=True).start()
         while rclpy.ok() and not stop.is_set():
             # Bounded waits return to the interpreter, so a signal is seen even by a node
             # that has no timer.
@@ -217,6 +223,10 @@ def run_node(
         if node is not None:
             if on_shutdown is not None:
                 on_shutdown(node)
+        helpers.shutdown(timeout_sec=1.0)
+        for helper in helpers.get_nodes():
+            helper.destroy_node()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -52,8 +52,6 @@ def test_executor_choice(monkeypatch) -> None:
         monkeypatch.delenv(ros_util.EXECUTOR_ENV, raising=False)
         default = ros_util.make_executor(context)
         assert type(default).__name__ == 'EventsExecutor'
-        assert isinstance(ros_util.make_executor(context, coroutines=True),
-                          SingleThreadedExecutor)
         monkeypatch.setenv(ros_util.EXECUTOR_ENV, 'single')
         assert isinstance(ros_util.make_executor(context), SingleThreadedExecutor)
         monkeypatch.setenv(ros_util.EXECUTOR_ENV, 'multi')

@@ -80,17 +80,21 @@ class SkillLearnerNode(Node):
         self.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, ros_util.STREAM_QOS)
         self.create_subscription(TwistStamped, '/arm/ee_twist', self._on_twist,
                                  ros_util.STREAM_QOS)
-        # ~/train awaits its worker thread; in its own callback group the rest of the node
-        # (arm status, the other services, the wake-up guard) keeps running meanwhile.
-        self.create_service(Trigger, '~/train', self._on_train,
-                            callback_group=MutuallyExclusiveCallbackGroup())
         for name, callback in (('~/load', self._on_load), ('~/start', self._on_start),
                                ('~/stop', self._on_stop)):
             self.create_service(Trigger, name, callback)
-        self._wake = self.create_guard_condition(lambda: None)
-        # An idle node with no arm status would block in rcl_wait forever, and Python runs
-        # the SIGINT handler only when that wait returns: wake up a few times a second.
-        self.create_timer(0.2, lambda: None)
+        # ~/train awaits its worker thread. Jazzy's EventsExecutor, which keeps the 100 Hz
+        # stream on time, runs no coroutine and no guard condition (ros2/rclpy#1473), so
+        # ~/train is served by a helper node that its own thread spins (see main).
+        self.trainer = Node('skill_learner_trainer', context=self.context,
+                            start_parameter_services=False)
+        # In a callback group of its own: the wake-up guard below must run while it awaits.
+        self.trainer.create_service(Trigger, self.resolve_service_name('~/train'),
+                                    self._on_train,
+                                    callback_group=MutuallyExclusiveCallbackGroup())
+        self._wake = self.trainer.create_guard_condition(lambda: None)
+        #: Held while a service checks and changes what the node is busy with.
+        self._busy = threading.Lock()
         self.pose: PoseStamped | None = None
         #: Stamp (ns) of the arm status the last command answered.
         self._answered_ns = 0
@@ -99,7 +103,6 @@ class SkillLearnerNode(Node):
         self.twist: TwistStamped | None = None
         self.policy: SkillPolicy | None = None
         self.model_info: dict = {}
-        self.training = False
         #: Watchdog of a running stream (None when no skill streams).
         self.watchdog = None
         self._lead = True
@@ -225,23 +228,22 @@ class SkillLearnerNode(Node):
             self._wake.trigger()
 
     async def _on_train(self, request: Trigger.Request, response: Trigger.Response):
-        if self.training or self.state == 'running':
-            response.success, response.message = False, f'busy ({self.state})'
-            return response
-        try:
-            req = self._train_request()
-            model = self._make_model(req['learner'], req['use_time'])
-        except ValueError as error:
-            response.success, response.message = False, str(error)
-            self.get_logger().warning(f'~/train refused: {error}')
-            return response
-        self.training = True
-        self._publish_state('training', f'{req["learner"]} on {len(req["bags"])} bag(s)')
+        with self._busy:
+            if self.state in ('running', 'training'):
+                response.success, response.message = False, f'busy ({self.state})'
+                return response
+            try:
+                req = self._train_request()
+                model = self._make_model(req['learner'], req['use_time'])
+            except ValueError as error:
+                response.success, response.message = False, str(error)
+                self.get_logger().warning(f'~/train refused: {error}')
+                return response
+            self._publish_state('training', f'{req["learner"]} on {len(req["bags"])} bag(s)')
         future = Future()
         threading.Thread(target=self._train_worker, args=(req, model, future),
                          daemon=True).start()
         ok, payload, fitted = await future
-        self.training = False
         if ok:
             self.policy = SkillPolicy(fitted)
             self.model_info = payload
@@ -254,6 +256,14 @@ class SkillLearnerNode(Node):
 
     # load / start / stop -------------------------------------------------------------
     def _on_load(self, request: Trigger.Request, response: Trigger.Response):
+        with self._busy:
+            return self._load(response)
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response):
+        with self._busy:
+            return self._start(response)
+
+    def _load(self, response: Trigger.Response) -> Trigger.Response:
         if self.state in ('running', 'training'):
             response.success, response.message = False, f'busy ({self.state})'
             return response
@@ -272,7 +282,7 @@ class SkillLearnerNode(Node):
         response.success, response.message = True, json.dumps(self.model_info)
         return response
 
-    def _on_start(self, request: Trigger.Request, response: Trigger.Response):
+    def _start(self, response: Trigger.Response) -> Trigger.Response:
         problem = ''
         if self.policy is None:
             problem = 'no model: call ~/train or ~/load first'
@@ -352,7 +362,7 @@ class SkillLearnerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Console script ``skill_learner_node``."""
     return ros_util.run_node(SkillLearnerNode, args, on_shutdown=lambda n: n.shutdown(),
-                             coroutines=True)  # ~/train awaits its worker thread
+                             helper_nodes=lambda n: [n.trainer])
 
 
 if __name__ == '__main__':
