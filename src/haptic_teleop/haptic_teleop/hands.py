@@ -40,15 +40,19 @@ class ImpedanceHand:
 
     ``force(t, pos, vel)`` is the force the hand applies to the stylus at hand time ``t``
     (held at the template's ends outside it). ``feedforward`` in [0, 1] is how much of the
-    device's own inertia and damping the hand compensates.
+    device's own inertia and damping the hand compensates. ``writing_onset``: hand time at
+    which the letter starts moving (default: the end of the template's resting head).
     """
 
     def __init__(self, template: Trajectory, stiffness: float, damping: float,
-                 feedforward: float, mass: float = 0.05, device_damping: float = 0.3) -> None:
+                 feedforward: float, mass: float = 0.05, device_damping: float = 0.3,
+                 writing_onset: float | None = None) -> None:
         if stiffness <= 0.0 or damping < 0.0 or not 0.0 <= feedforward <= 1.0:
             raise ValueError('stiffness > 0, damping >= 0 and feedforward in [0, 1] required')
         template = template.shifted_to_zero().with_finite_velocity()
         self.template = template
+        self.writing_onset = (_rest_head(template) if writing_onset is None
+                              else float(writing_onset))
         self.stiffness = float(stiffness)
         self.damping = float(damping)
         self.feedforward = float(feedforward)
@@ -88,8 +92,8 @@ class ExpertHand(ImpedanceHand):
 
     def __init__(self, text: str, seed: int, start: np.ndarray | None = None,
                  stiffness: float = 600.0, damping: float = 11.0) -> None:
-        super().__init__(_with_reach(expert_trajectory(text, seed), start),
-                         stiffness, damping, feedforward=1.0)
+        super().__init__(**_with_reach(expert_trajectory(text, seed), start),
+                         stiffness=stiffness, damping=damping, feedforward=1.0)
 
 
 class NoviceHand(ImpedanceHand):
@@ -98,16 +102,25 @@ class NoviceHand(ImpedanceHand):
     def __init__(self, text: str, seed: int, start: np.ndarray | None = None,
                  stiffness: float = 80.0, damping: float = 3.0,
                  feedforward: float = 0.5) -> None:
-        super().__init__(_with_reach(novice_template(text, seed), start),
-                         stiffness, damping, feedforward)
+        super().__init__(**_with_reach(novice_template(text, seed), start),
+                         stiffness=stiffness, damping=damping, feedforward=feedforward)
 
 
-def _with_reach(template: Trajectory, start: np.ndarray | None) -> Trajectory:
-    """Prefix a minimum-jerk reach from ``start`` when the stylus is elsewhere (> 1 mm)."""
-    if start is None:
-        return template
-    distance = float(np.linalg.norm(template.pos[0] - np.asarray(start, float)))
+def _rest_head(template: Trajectory) -> float:
+    """Seconds the template rests before it moves."""
+    return float(template.trim_rest().t[0] - template.t[0])
+
+
+def _with_reach(letter: Trajectory, start: np.ndarray | None) -> dict:
+    """Keyword arguments ``template`` and ``writing_onset`` of :class:`ImpedanceHand`.
+
+    The plan is the letter, after a minimum-jerk reach from ``start`` when the stylus is
+    elsewhere (> 1 mm).
+    """
+    onset = _rest_head(letter)
+    distance = 0.0 if start is None else np.linalg.norm(letter.pos[0] - np.asarray(start, float))
     if distance <= 0.001:
-        return template
-    reach = min_jerk_transfer(start, template.pos[0], 0.3 + 5.0 * distance)
-    return prepend(reach, template)
+        return {'template': letter, 'writing_onset': onset}
+    reach = min_jerk_transfer(start, letter.pos[0], 0.3 + 5.0 * float(distance))
+    plan = prepend(reach, letter)
+    return {'template': plan, 'writing_onset': plan.duration - letter.duration + onset}

@@ -156,11 +156,15 @@ class OmniDeviceNode(Node):
             response.message = str(error)
             return response
         self.glyph, self.seed = glyph, seed
-        self.hand, self.hand_t0 = hand, self.sim.t
+        # The hand starts now: the simulation's clock lags by the time since its last tick
+        # (planning the hand takes about 0.15 s), which the next tick integrates in one go.
+        self.hand, self.hand_t0 = hand, self.sim.t + (time.monotonic() - self.last_wall)
         self._set_state('writing', duration=round(hand.duration, 3))
         response.success = True
         response.message = json.dumps({'hand': self.hand_kind, 'glyph': glyph, 'seed': seed,
-                                       'duration': round(hand.duration, 3)})
+                                       'duration': round(hand.duration, 3),
+                                       'writing_onset': round(hand.writing_onset, 3),
+                                       'started_at': self.get_clock().now().nanoseconds * 1e-9})
         return response
 
     def _on_stop(self, request, response):

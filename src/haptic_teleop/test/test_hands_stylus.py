@@ -81,6 +81,13 @@ def test_reach_is_prefixed_when_starting_elsewhere() -> None:
     assert hand.duration > plain.duration + 0.3
     reach = min_jerk_transfer(np.zeros(3), np.ones(3) * 0.01, 0.5)
     assert np.abs(reach.vel[[0, -1]]).max() < 1e-3
+    # The letter starts after the reach and the letter's own rest, wherever the stylus was.
+    assert hand.writing_onset == pytest.approx(
+        plain.writing_onset + hand.duration - plain.duration, abs=1e-9)
+    novice = NoviceHand('3', 1)
+    assert 0.3 < novice.writing_onset < 0.6  # the rest before the novice lowers its pen
+    lowering = novice.template.pos[:, 2] < novice.template.pos[0, 2] - 0.002
+    assert novice.template.t[np.argmax(lowering)] > novice.writing_onset
     assert reach.vel[len(reach) // 2, 0] == pytest.approx(1.875 * 0.01 / 0.5, rel=0.01)
 
 

@@ -432,12 +432,15 @@ class Experiment:
         if learner is None:
             self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
         else:
-            # The learned skill starts with the motion; the novice first lowers the pen.
-            # Start the guiding skill when the novice's hand starts to move, so guidance
-            # leads the hand along the path instead of dragging it through its approach.
+            # The learned skill starts with the motion; the novice first reaches the letter's
+            # start (when the stylus is elsewhere) and rests. Start the guiding skill when the
+            # device says its hand starts the letter (on the device's clock: the response can
+            # come hundreds of ms after the hand started), so guidance leads the hand along the
+            # path instead of dragging it through its approach.
             # As in guidance.novice_trial, the guided trial lasts as long as the guidance:
             # the hand, led to the letter's end, is done when the field lets go.
-            time.sleep(novice_approach_s(letter))
+            onset = float(hand['started_at']) + float(hand['writing_onset'])
+            time.sleep(max(0.0, onset - time.time()))
             self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         self.graph.stop('omni_device_node')
@@ -496,13 +499,6 @@ def guidance_params() -> dict:
     return {'mode': 'active', 'stiffness': TRIAL_CONFIG.stiffness,
             'damping': TRIAL_CONFIG.damping, 'ramp_in': TRIAL_CONFIG.ramp_in,
             'publish_rate': DEVICE_RATE_HZ}
-
-
-def novice_approach_s(letter: str) -> float:
-    """Seconds from /omni_device/start until the simulated novice's hand starts writing."""
-    from haptic_teleop.hands import NoviceHand
-
-    return float(NoviceHand(letter, NOVICE_SEED).template.trim_rest().t[0])
 
 
 def _raw_bytes(bag: Path) -> int:
