@@ -12,6 +12,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
+from haptic_teleop.hands import ExpertHand
+
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -47,7 +49,8 @@ def test_device_writes_a_glyph_at_100_hz(ros_graph) -> None:
     pens = ros_graph.subscribe('/omni/pen_down', Bool)
     reply = ros_graph.call('/omni_device/start', Trigger)
     assert reply.success, reply.message
-    duration = json.loads(reply.message)['duration']
+    started = json.loads(reply.message)
+    duration = started['duration']
     assert 2.0 < duration < 6.0
     ros_graph.wait_until(lambda: json.loads(states[-1].data)['state'] == 'writing', 5, 'writing')
     again = ros_graph.call('/omni_device/start', Trigger)
@@ -56,6 +59,13 @@ def test_device_writes_a_glyph_at_100_hz(ros_graph) -> None:
                          duration + 10, 'done')
     written = [xyz(m) for m in poses[100:]]
     xs = np.array(written)
+    # The hand starts its plan when ~/start is handled: the stylus leaves its rest (by 2 mm)
+    # when the plan does, on the device's clock, and the reported onset comes before that.
+    moved = [stamp_s(m) for m in poses[100:] if np.linalg.norm(xyz(m) - rest) > 0.002]
+    plan = ExpertHand('L', 2, start=rest).template
+    leaves = plan.t[np.argmax(np.linalg.norm(plan.pos - rest, axis=1) > 0.002)]
+    assert moved[0] - started['started_at'] == pytest.approx(leaves, abs=0.03)
+    assert started['writing_onset'] < leaves
     assert np.ptp(xs[:, 1]) > 0.035 and np.ptp(xs[:, 0]) > 0.02  # stem and baseline of 'L'
     assert any(p.data for p in pens) and not pens[0].data
     stop = ros_graph.call('/omni_device/stop', Trigger)
