@@ -22,7 +22,12 @@ from rcl_interfaces.msg import (
 import rclpy
 from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -167,7 +172,8 @@ def make_executor(context: Context | None = None) -> Executor:
     CPU of a 100 Hz node against the SingleThreadedExecutor, which rebuilds its wait set in
     Python on every spin, and fires timers on time (scripts/bench_loop.py measures both).
     In Jazzy (rclpy 7.1.6) it runs neither coroutine callbacks (ros2/rclpy#1473) nor guard
-    conditions: such callbacks belong on a helper node (``run_node``'s ``helper_nodes``).
+    conditions, and one thread runs every callback: a callback that works for seconds belongs
+    on a helper node (``run_node``'s ``helper_nodes``).
     """
     choice = os.environ.get(EXECUTOR_ENV, 'events')
     if choice == 'events':
@@ -188,9 +194,9 @@ def run_node(
     SIGINT and SIGTERM stop the spin while the context is still valid, so ``on_shutdown``
     can still publish (guidance sends an explicit zero force) before the node is destroyed.
     A node whose construction fails (for example an out-of-range parameter) logs the reason
-    and the process exits with status 2. ``helper_nodes(node)``: nodes that hold the node's
-    ``async`` callbacks and guard conditions, spun on a SingleThreadedExecutor in a thread
-    of their own (see :func:`make_executor`).
+    and the process exits with status 2. ``helper_nodes(node)``: nodes whose callbacks work
+    for seconds (training), spun by a MultiThreadedExecutor in threads of their own so that
+    the node's executor keeps its timing (see :func:`make_executor`).
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # A signal only sets a flag: raised inside a callback, KeyboardInterrupt would be caught
@@ -199,7 +205,7 @@ def run_node(
     signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
     signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     node = None
-    helpers = SingleThreadedExecutor()
+    helpers = MultiThreadedExecutor(num_threads=2)
     status = 0
     try:
         node = node_factory()

@@ -1,8 +1,8 @@
 """skill_learner node: trains NN / SVR skills from bags and streams them at 100 Hz.
 
 Services (std_srvs/Trigger, inputs are parameters): ``~/train`` reads ``bag_paths`` (inside
-``data_root``), fits ``learner`` in a worker thread (the executor keeps serving; progress on
-/skill/progress) and answers with a JSON summary or success=false and the reason; ``~/load``
+``data_root``), fits ``learner`` on a helper node's thread (the node keeps serving; progress
+on /skill/progress) and answers with a JSON summary or success=false and the reason; ``~/load``
 loads the stored model of ``skill``; ``~/start`` streams the skill from the live arm status
 (/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target; ``~/stop`` stops it.
 /skill/state (latched JSON) says idle | training | running | finished | error and why.
@@ -24,9 +24,8 @@ import time
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.task import Future
 from rclpy.time import Time
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -83,16 +82,13 @@ class SkillLearnerNode(Node):
         for name, callback in (('~/load', self._on_load), ('~/start', self._on_start),
                                ('~/stop', self._on_stop)):
             self.create_service(Trigger, name, callback)
-        # ~/train awaits its worker thread. Jazzy's EventsExecutor, which keeps the 100 Hz
-        # stream on time, runs no coroutine and no guard condition (ros2/rclpy#1473), so
-        # ~/train is served by a helper node that its own thread spins (see main).
+        # ~/train trains in its callback, for seconds: a helper node serves it on threads of
+        # its own (see main), so this node's executor keeps the 100 Hz stream on time and the
+        # other services answering. Reentrant: a second ~/train meanwhile is refused at once.
         self.trainer = Node('skill_learner_trainer', context=self.context,
                             start_parameter_services=False)
-        # In a callback group of its own: the wake-up guard below must run while it awaits.
         self.trainer.create_service(Trigger, self.resolve_service_name('~/train'),
-                                    self._on_train,
-                                    callback_group=MutuallyExclusiveCallbackGroup())
-        self._wake = self.trainer.create_guard_condition(lambda: None)
+                                    self._on_train, callback_group=ReentrantCallbackGroup())
         #: Held while a service checks and changes what the node is busy with.
         self._busy = threading.Lock()
         self.pose: PoseStamped | None = None
@@ -196,7 +192,8 @@ class SkillLearnerNode(Node):
         self.get_logger().info(f'training {stage}: {100 * fraction:.0f} % {detail}',
                                throttle_duration_sec=2.0)
 
-    def _train_worker(self, req: dict, model, future: Future) -> None:
+    def _train(self, req: dict, model) -> tuple[bool, dict | str, object]:
+        """Read the bags and fit ``model``: (True, summary, model) or (False, reason, None)."""
         try:
             start = time.perf_counter()
             self._progress('reading', 0.0, {'bags': [str(b) for b in req['bags']]})
@@ -219,15 +216,12 @@ class SkillLearnerNode(Node):
             for key in ('hidden', 'best', 'n_sv'):
                 if key in meta:
                     summary[key] = meta[key]
-            future.set_result((True, summary, model))
+            return True, summary, model
         except Exception as error:  # the node must survive any failure of a training run
             names = ', '.join(bag.name for bag in req['bags'])
-            future.set_result((False, f'training on {names} failed: '
-                                      f'{type(error).__name__}: {error}', None))
-        finally:
-            self._wake.trigger()
+            return False, f'training on {names} failed: {type(error).__name__}: {error}', None
 
-    async def _on_train(self, request: Trigger.Request, response: Trigger.Response):
+    def _on_train(self, request: Trigger.Request, response: Trigger.Response):
         with self._busy:
             if self.state in ('running', 'training'):
                 response.success, response.message = False, f'busy ({self.state})'
@@ -240,10 +234,7 @@ class SkillLearnerNode(Node):
                 self.get_logger().warning(f'~/train refused: {error}')
                 return response
             self._publish_state('training', f'{req["learner"]} on {len(req["bags"])} bag(s)')
-        future = Future()
-        threading.Thread(target=self._train_worker, args=(req, model, future),
-                         daemon=True).start()
-        ok, payload, fitted = await future
+        ok, payload, fitted = self._train(req, model)  # on a thread of the helper node
         if ok:
             self.policy = SkillPolicy(fitted)
             self.model_info = payload
