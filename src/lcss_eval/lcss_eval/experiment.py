@@ -240,19 +240,19 @@ class Experiment:
         return {k: result[k] for k in SCORE_KEYS}
 
     def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
-             window: str | None = None) -> Path:
+             window: str | None = None, after: float = -np.inf) -> Path:
         """Trajectory of a bag, resting head and tail trimmed, to trajectories/<l>_<role>.npz.
 
         Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. With
         ``window`` only the samples within that topic's first and last stamp are kept (a
-        guided trial is the time the guidance ran). A recording that lost messages (below
-        :data:`MIN_RATE_HZ`) fails the stage.
+        guided trial is the time the guidance ran); samples stamped before ``after`` are
+        dropped (a novice's reach to its letter's start is not writing). A recording that
+        lost messages (below :data:`MIN_RATE_HZ`) fails the stage.
         """
         t, xyz = load_trajectory(bag, topic)
-        if window is not None:
-            span, _ = load_trajectory(bag, window)
-            inside = (t >= span[0]) & (t <= span[-1])
-            t, xyz = t[inside], xyz[inside]
+        span = load_trajectory(bag, window)[0] if window is not None else [-np.inf, np.inf]
+        inside = (t >= max(span[0], after)) & (t <= span[-1])
+        t, xyz = t[inside], xyz[inside]
         rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
         if rate < MIN_RATE_HZ:
             raise GraphError(f'{bag.name} holds {topic} at {rate:.0f} Hz (< {MIN_RATE_HZ:.0f} Hz '
@@ -418,7 +418,13 @@ class Experiment:
 
     def novice_trial(self, letter: str, role: str, expert: Path,
                      learner: str | None, start: np.ndarray, limit: float) -> dict:
-        """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores."""
+        """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores.
+
+        The novice's writing is scored from its writing onset, which omni_device's ~/start
+        reports: the reach from where the stylus rested to the letter's start is not writing.
+        """
+        from std_srvs.srv import Trigger
+
         self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter))
         # A loaded machine can take seconds to match a new publisher: the recorder must hear
         # the new device before its hand moves, or the bag misses the head of the letter.
@@ -426,28 +432,35 @@ class Experiment:
         if learner is not None:
             self.load_skill(letter, learner, True)
             self.reset_arm(start)
+            # Settle the client now: only the request may stand between onset and skill.
+            self.graph.client(Trigger, '/skill_learner/start')
         bag = self.record(f'{letter}_{role}')
         seq, _ = self.topics.state('/omni/state')
         hand = self.graph.trigger('/omni_device/start')
+        # The hand's writing starts after its reach and rest, on the device's clock.
+        onset = float(hand['started_at']) + float(hand['writing_onset'])
         if learner is None:
             self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
         else:
             # The learned skill starts with the motion; the novice first reaches the letter's
-            # start (when the stylus is elsewhere) and rests. Start the guiding skill when the
-            # device says its hand starts the letter (on the device's clock: the response can
-            # come hundreds of ms after the hand started), so guidance leads the hand along the
-            # path instead of dragging it through its approach.
+            # start (when the stylus is elsewhere) and rests. Start the guiding skill at the
+            # hand's writing onset, so guidance leads the hand along the path instead of
+            # dragging it through its approach.
             # As in guidance.novice_trial, the guided trial lasts as long as the guidance:
             # the hand, led to the letter's end, is done when the field lets go.
-            onset = float(hand['started_at']) + float(hand['writing_onset'])
             time.sleep(max(0.0, onset - time.time()))
             self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         self.graph.stop('omni_device_node')
+        window = None if learner is None else '/skill/target'
+        scores = self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window,
+                                                 after=onset))
         if learner is not None:
             self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
-        window = None if learner is None else '/skill/target'
-        scores = self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window))
+            # How late the guidance began after the hand's writing onset (aim: the request's
+            # latency, a few ms; the skill's own pen-lowering follows about 0.1 s later).
+            scores['skill_start_after_onset_s'] = round(
+                float(load_trajectory(bag, '/skill/target')[0][0]) - onset, 3)
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
                           f"{100 * scores['lcss_5']:.1f} % (5 %)")
         return scores
