@@ -28,8 +28,11 @@ from haptic_teleop.trajectory import Trajectory
 SERVO_RATE = 1000.0
 SETPOINT_RATE = 100.0
 
-#: Gains tuned for the novice hand (80 N/m grip): see test_novice_transfer.py.
-TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=4.0, ramp_in=0.1,
+#: Gains tuned for the novice hand (80 N/m grip): see test_novice_transfer.py. The damping
+#: (8 N s/m, near critical for the 0.05 kg stylus) keeps the loop over DDS, whose force
+#: arrives a few ms late, calm: at 4 N s/m the guided hand of the node graph fell into
+#: bursts of 1 m/s oscillation.
+TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_in=0.1,
                               interpolation_delay=0.0, passivity=True)
 
 
