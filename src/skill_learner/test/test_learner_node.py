@@ -92,7 +92,17 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     assert not response.success and 'no model' in response.message
 
     set_params(ros_graph, bag_paths=['good'])
-    response = ros_graph.call(train, Trigger, timeout=300)
+    training = ros_graph.wait_for_service(train, Trigger).call_async(Trigger.Request())
+    ros_graph.wait_until(lambda: json.loads(states[-1].data)['state'] == 'training', 60,
+                         'training')
+    # While it trains, the node answers at once: a second ~/train is refused as busy, and
+    # ~/stop (on the streaming node's own executor) has nothing to stop.
+    busy = ros_graph.call(train, Trigger, timeout=10)
+    assert not busy.success and 'busy (training)' in busy.message, busy.message
+    idle = ros_graph.call('/skill_learner/stop', Trigger, timeout=10)
+    assert idle.success and 'nothing running (training)' in idle.message, idle.message
+    ros_graph.wait_until(training.done, 300, 'the response of ~/train')
+    response = training.result()
     assert response.success, response.message
     summary = json.loads(response.message)
     assert summary['learner'] == 'nn' and summary['demos'] == 1
