@@ -240,18 +240,15 @@ class Experiment:
         return {k: result[k] for k in SCORE_KEYS}
 
     def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
-             window: str | None = None, after: float = -np.inf) -> Path:
+             window: tuple[float, float] = (-np.inf, np.inf)) -> Path:
         """Trajectory of a bag, resting head and tail trimmed, to trajectories/<l>_<role>.npz.
 
-        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. With
-        ``window`` only the samples within that topic's first and last stamp are kept (a
-        guided trial is the time the guidance ran); samples stamped before ``after`` are
-        dropped (a novice's reach to its letter's start is not writing). A recording that
-        lost messages (below :data:`MIN_RATE_HZ`) fails the stage.
+        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. Only the
+        samples stamped within ``window`` (first, last; s) are kept. A recording that lost
+        messages (below :data:`MIN_RATE_HZ`) fails the stage.
         """
         t, xyz = load_trajectory(bag, topic)
-        span = load_trajectory(bag, window)[0] if window is not None else [-np.inf, np.inf]
-        inside = (t >= max(span[0], after)) & (t <= span[-1])
+        inside = (t >= window[0]) & (t <= window[1])
         t, xyz = t[inside], xyz[inside]
         rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
         if rate < MIN_RATE_HZ:
@@ -452,15 +449,18 @@ class Experiment:
             self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         self.graph.stop('omni_device_node')
-        window = None if learner is None else '/skill/target'
-        scores = self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window,
-                                                 after=onset))
+        # The novice writes from its onset (its reach to the letter's start is not writing);
+        # a guided trial is the time the guidance ran.
+        window, timing = (onset, np.inf), {}
         if learner is not None:
+            target_t = load_trajectory(bag, '/skill/target')[0]
+            window = (max(onset, target_t[0]), target_t[-1])
             self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
             # How late the guidance began after the hand's writing onset (aim: the request's
             # latency, a few ms; the skill's own pen-lowering follows about 0.1 s later).
-            scores['skill_start_after_onset_s'] = round(
-                float(load_trajectory(bag, '/skill/target')[0][0]) - onset, 3)
+            timing = {'skill_start_after_onset_s': round(float(target_t[0]) - onset, 3)}
+        scores = {**self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window)),
+                  **timing}
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
                           f"{100 * scores['lcss_5']:.1f} % (5 %)")
         return scores
