@@ -92,7 +92,7 @@ class OmniDeviceNode(Node):
         self.last_wall = time.monotonic()
         self.substeps = 0
         self.per_sample = max(1, int(round(sim_rate / self.publish_rate)))
-        self.relay_last: tuple[float, np.ndarray] | None = None
+        self.relay_last: tuple[int, np.ndarray] | None = None
 
         self.pose_pub = self.create_publisher(PoseStamped, '/omni/pose', ros_util.STREAM_QOS)
         self.twist_pub = self.create_publisher(TwistStamped, '/omni/twist', ros_util.STREAM_QOS)
@@ -238,14 +238,14 @@ class OmniDeviceNode(Node):
                 throttle_duration_sec=1.0)
             pos = np.clip(pos, -self.box_max, self.box_max)
         stamp = msg.header.stamp
-        t = stamp.sec + stamp.nanosec * 1e-9
-        if t == 0.0:
-            t = time.monotonic()
+        # Integer nanoseconds: an epoch stamp as float seconds keeps only 0.2 us, 2e-5 of a
+        # 10 ms sample period.
+        t_ns = stamp.sec * 10**9 + stamp.nanosec or time.monotonic_ns()
         vel = np.zeros(3)
-        if self.relay_last is not None and t - self.relay_last[0] > 1e-6:
-            dt = t - self.relay_last[0]
+        if self.relay_last is not None and t_ns - self.relay_last[0] > 1000:
+            dt = (t_ns - self.relay_last[0]) * 1e-9
             vel = (pos - self.relay_last[1]) / dt if dt < 0.5 else vel
-        self.relay_last = (t, pos)
+        self.relay_last = (t_ns, pos)
         self._publish(pos, vel)
 
 
