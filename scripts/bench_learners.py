@@ -160,10 +160,7 @@ def bench_letter(letter: str, args: argparse.Namespace, store: Path) -> dict:
 
 def bench_search(demos: list[Trajectory], args: argparse.Namespace) -> dict:
     """Exhaustive versus fast search (time, optimum) and the joblib speed-up."""
-    probe = SVRSkill()
-    data_x, data_y = probe.training_set(demos)
-    rows = probe._rows(data_x.shape[0])
-    Xs, Ys = data_x[rows], data_y[rows]
+    Xs, Ys = SVRSkill().training_rows(demos)
     result = {}
     for mode, jobs in (('fast', 1), ('fast', args.n_jobs), ('exhaustive', args.n_jobs)):
         start = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Closed-loop quality of the skill learners on the shipped expert '3' bag (uses lcss_eval).
+"""Closed-loop quality of the skill learners on the shipped expert bags (uses lcss_eval).
 
 Lives at the root (not in src/skill_learner/test) because lcss_eval depends on skill_learner:
 a test dependency the other way round would be a cycle for colcon. Both learners with their
@@ -19,7 +19,8 @@ from skill_learner.nn import NNSkill
 from skill_learner.policy import SkillPolicy, rollout
 from skill_learner.svr import SVRSkill
 
-BAG = Path(__file__).resolve().parents[1] / 'bags' / 'expert_3_1'
+BAGS = Path(__file__).resolve().parents[1] / 'bags'
+BAG = BAGS / 'expert_3_1'
 #: Measured LCSS (5 %) from the expert start: SVR 0.90, NN 0.91; floors leave a margin.
 FLOORS = {'svr': 0.85, 'nn': 0.85}
 
@@ -86,3 +87,25 @@ def test_lead_compensation_keeps_the_svr_skill_stable_under_actuation_delay(demo
     # measured: 0.986 compensated, 0.168 without, with two periods (20 ms) of delay
     assert compensated >= 0.9
     assert compensated > raw + 0.2
+
+
+def test_svr_b_comes_down_to_the_paper_from_starts_above_it():
+    """The SVR's 'b' brings the pen down from starts 10 % off the letter, partly above it.
+
+    The 'b' begins with a 12 mm pen descent. At seed 3, with the augmented rows thinned
+    evenly only, 9 of 40 such starts flew off the letter, z rising.
+    """
+    paths = [BAGS / f'expert_b_{i}' for i in (1, 2)]
+    if not all(p.exists() for p in paths):
+        pytest.skip('expert_b bags not shipped')
+    demos = [read_trajectory(p) for p in paths]
+    model = SVRSkill(n_jobs=2, seed=3).fit(demos)
+    ref = model.reference(demos[0])
+    expert = Trajectory(np.arange(len(ref)) / model.rate_hz, ref)
+    policy = SkillPolicy(model)
+    for direction in ([0.39, 0.8, 0.45], [-0.83, 0.12, 0.55], [0.0, 0.0, 1.0]):
+        d = np.asarray(direction) / np.linalg.norm(direction)
+        traj = rollout(policy, ref[0] + 0.1 * model.size_ * d)
+        result = score(expert, traj)
+        assert np.linalg.norm(traj.pos[-1] - ref[-1]) < 0.002, (direction, result)
+        assert result['lcss_5'] >= 0.8, (direction, result)

@@ -71,6 +71,9 @@ class SkillData:
     size: float
     sha256: str
     n_demo_samples: int
+    #: Per row of X, seconds from its demo's first sample to the sample it was made from
+    #: (an augmented row has its original's time): where on the skill a row teaches.
+    sample_time: np.ndarray
 
 
 class MinMaxScaler:
@@ -282,6 +285,7 @@ def build_dataset(demos: Sequence[object], config: AugmentConfig) -> SkillData:
             ys.append(Yh[1:])
             lengths[-1] += len(Xh) - 1
     X0, Y0 = np.vstack(xs), np.vstack(ys)
+    sample_time = np.concatenate([np.arange(n) * dt for n in lengths])
     # Each demo's rows (motion, then rest) are one segment; a time shift moves a sample's
     # position along its own segment.
     first = np.repeat(np.cumsum([0] + lengths[:-1]), lengths)
@@ -306,4 +310,5 @@ def build_dataset(demos: Sequence[object], config: AugmentConfig) -> SkillData:
     return SkillData(
         X=X, Y=Y, duration=reference_steps * dt, start=np.mean([p[0] for p in prepared], 0),
         end=end, size=size, sha256=digest.hexdigest(), n_demo_samples=int(X0.shape[0]),
+        sample_time=np.tile(sample_time, config.copies + 1),
     )

@@ -9,10 +9,13 @@ kernel expansion in numpy (LIBSVM's own -v mode prints to stdout even with -q; s
 converts row by row in Python), one joblib task per (axis, gamma) row, so any joblib backend
 (loky, Ray, Dask) can run it. The training rows are every ``path_stride``-th sample
 of the demos themselves plus ``aug_samples`` rows of the augmented copies (thinning the
-stacked set evenly would thin the on-path samples that define the letter); with ``epsilon``
-they bound the number of support vectors and so the model size. The search runs on
-``search_samples`` of them with the looser stopping tolerance ``search_tol`` (LIBSVM -e),
-the final models with LIBSVM's default 1e-3.
+stacked set evenly would thin the on-path samples that define the letter) plus
+``start_samples`` augmented rows of the first ``start_s`` seconds: a skill starts from
+wherever the arm is, and an even thinning leaves that region about two augmented rows (the
+'b', which begins with a 12 mm pen descent, then flew off the letter upward from starts a
+few mm high). With ``epsilon`` they bound the number of support vectors and so the size.
+The search runs on ``search_samples`` of them with the looser stopping tolerance
+``search_tol`` (LIBSVM -e), the final models with LIBSVM's default 1e-3.
 Model files are LIBSVM's own format, support-vector values rounded to ``sv_decimals``
 decimal places (for a unit-weight feature) and coefficients to ``coef_digits`` significant
 digits (:func:`compact_model_file`). Per-tick prediction evaluates the kernel expansion in
@@ -162,7 +165,8 @@ class SVRSkill(SkillEstimator):
 
     def __init__(
         self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.065,
-        path_stride: int = 6, aug_samples: int = 100, search_samples: int = 300,
+        path_stride: int = 6, aug_samples: int = 100, start_samples: int = 6,
+        start_s: float = 0.15, search_samples: int = 300,
         search_tol: float = 0.01, refine_top: int = 2, sv_decimals: int = 6,
         coef_digits: int = 8, n_jobs: int = 2, **common: Any,
     ) -> None:
@@ -175,6 +179,8 @@ class SVRSkill(SkillEstimator):
         self.folds = folds
         self.epsilon = epsilon
         self.aug_samples = aug_samples
+        self.start_samples = start_samples
+        self.start_s = start_s
         self.search_samples = search_samples
         self.search_tol = search_tol
         self.refine_top = refine_top
@@ -247,18 +253,29 @@ class SVRSkill(SkillEstimator):
             return np.arange(0)
         return np.unique(np.linspace(0, n - 1, count).round().astype(int))
 
-    def _rows(self, n: int) -> np.ndarray:
-        """Training rows: every ``path_stride``-th on-path sample plus ``aug_samples`` others.
+    def _rows(self, sample_time: np.ndarray) -> np.ndarray:
+        """Training rows: every ``path_stride``-th on-path sample plus augmented ones.
 
         The demo's own samples (and the rest after it) come first in the training set; the
-        augmented copies after them are thinned evenly to ``aug_samples`` rows.
+        augmented copies after them are thinned evenly to ``aug_samples`` rows, and
+        ``start_samples`` more are taken evenly from those of the first ``start_s`` seconds
+        (``sample_time``: each row's time from its demo's start).
         """
         on_path = np.arange(0, self.n_on_path_, max(1, int(self.path_stride)))
-        extra = self._subsample(n - self.n_on_path_, int(self.aug_samples))
-        return np.concatenate([on_path, self.n_on_path_ + extra])
+        augmented = np.arange(self.n_on_path_, sample_time.size)
+        even = augmented[self._subsample(augmented.size, int(self.aug_samples))]
+        near_start = augmented[sample_time[augmented] < self.start_s]
+        start = near_start[self._subsample(near_start.size, int(self.start_samples))]
+        return np.concatenate([on_path, np.union1d(even, start)])
+
+    def training_rows(self, demos: Sequence[object]) -> tuple[np.ndarray, np.ndarray]:
+        """Scaled (X, Y) of the rows the search and the final models train on."""
+        Xs, Ys = self.training_set(demos)
+        rows = self._rows(self._data.sample_time)
+        return Xs[rows], Ys[rows]
 
     def _fit_scaled(self, Xs: np.ndarray, Ys: np.ndarray) -> None:
-        rows = self._rows(Xs.shape[0])
+        rows = self._rows(self._data.sample_time)
         Xs, Ys = Xs[rows], Ys[rows]
         search = self._subsample(Xs.shape[0], self.search_samples)
         best, evaluated = self.search_grid(Xs[search], Ys[search])

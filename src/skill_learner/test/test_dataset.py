@@ -153,3 +153,15 @@ def test_two_demos_take_the_reference_demos_duration_and_clock():
     hold_tau = data.X[data.X[:, 6] > 1.0, 6]
     steps = np.rint((hold_tau - 1.0) * (len(reference) - 1))
     assert np.allclose(hold_tau, 1.0 + steps / (len(reference) - 1))  # one tick each
+
+
+def test_sample_time_restarts_with_each_demo_and_follows_the_copies():
+    config = AugmentConfig(copies=2, hold_s=0.05)
+    data = build_dataset([line_demo(move_s=1.0), line_demo(move_s=1.5)], config)
+    n = data.n_demo_samples
+    assert data.sample_time.shape == (3 * n,)
+    first = data.sample_time[:n]
+    restarts = np.flatnonzero(np.diff(first) < 0) + 1
+    assert first[0] == 0.0 and restarts.size == 1 and first[restarts[0]] == 0.0
+    assert np.allclose(np.diff(first[:restarts[0]]), 1.0 / config.rate_hz)
+    assert np.array_equal(data.sample_time[n:2 * n], first)

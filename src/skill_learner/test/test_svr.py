@@ -6,6 +6,7 @@ from libsvm.svmutil import svm_load_model
 import numpy as np
 import pytest
 
+from skill_learner.dataset import build_dataset
 from skill_learner.svr import SVRSkill, fixed_point
 
 
@@ -102,3 +103,18 @@ def test_a_zero_feature_weight_keeps_one_decimal():
     model = SVRSkill(vel_weight=0.0)
     model.scaler_x_ = SimpleNamespace(weights=[1.0] * 3 + [0.0] * 3 + [8.0])
     assert model.feature_decimals() == [6, 6, 6, 1, 1, 1, 7]
+
+
+def test_training_rows_add_augmented_rows_near_the_start(demo_3):
+    model = SVRSkill(path_stride=4, aug_samples=60, start_samples=8, start_s=0.1)
+    X, _ = model.training_rows([demo_3])
+    data = build_dataset([demo_3], model._augment_config())
+    n_on_path = data.n_demo_samples
+    on_path = len(range(0, n_on_path, 4))
+    scaled = model.scaler_x_.transform(data.X)
+    index = [int(np.flatnonzero(np.all(scaled == row, axis=1))[0]) for row in X[on_path:]]
+    assert all(i >= n_on_path for i in index)  # the rest come from the augmented copies
+    early = [i for i in index if data.sample_time[i] < 0.1]
+    assert len(early) >= 8 and len(index) <= 60 + 8
+    even = SVRSkill(path_stride=4, aug_samples=60, start_samples=0).training_rows([demo_3])[0]
+    assert len(even) == on_path + 60
