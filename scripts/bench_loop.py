@@ -39,7 +39,8 @@ import time
 
 import numpy as np
 
-from haptic_teleop.graph import ClientNode, die_with_parent
+from haptic_teleop.files import write_text_atomically
+from haptic_teleop.graph import CLIENT_SETTLE_S, ClientNode, die_with_parent
 from haptic_teleop.ros_util import EXECUTOR_ENV
 
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -170,6 +171,7 @@ class Probe:
         client = self.node.create_client(Trigger, service)
         if not client.wait_for_service(timeout_sec=timeout):
             raise RuntimeError(f'service {service} not available')
+        time.sleep(CLIENT_SETTLE_S)  # until the server has discovered our response reader
         future = client.call_async(Trigger.Request())
         deadline = time.monotonic() + timeout
         while not future.done() and time.monotonic() < deadline:
@@ -220,15 +222,6 @@ def analyse(probe: Probe) -> dict:
             'skipped_total': probe.servo_last.get('skipped'),
         },
     }
-
-
-def write_json(path: Path, data: dict) -> None:
-    """Write ``data`` as JSON atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix='.json', dir=path.parent)
-    with os.fdopen(fd, 'w') as handle:
-        json.dump(data, handle, indent=2)
-    os.replace(tmp, path)
 
 
 def rt_permitted() -> bool:
@@ -394,8 +387,8 @@ def main(argv: list[str] | None = None) -> int:
         results[config]['pass'] = passes(results[config])
     print_table(results)
     if args.out:
-        write_json(Path(args.out) / 'bench_loop.json',
-                   {'targets': TARGETS, 'configs': results})
+        write_text_atomically(Path(args.out) / 'bench_loop.json',
+                              json.dumps({'targets': TARGETS, 'configs': results}, indent=2))
         print(f'wrote {Path(args.out) / "bench_loop.json"}')
     return 0
 
