@@ -161,6 +161,8 @@ def bench_letter(letter: str, args: argparse.Namespace, store: Path) -> dict:
 def bench_search(demos: list[Trajectory], args: argparse.Namespace) -> dict:
     """Exhaustive versus fast search (time, optimum) and the joblib speed-up."""
     Xs, Ys = SVRSkill().training_rows(demos)
+    # Untimed: the joblib workers start and import LIBSVM on their first search (about 1 s).
+    SVRSkill(n_jobs=args.n_jobs).search_grid(Xs, Ys)
     result = {}
     for mode, jobs in (('fast', 1), ('fast', args.n_jobs), ('exhaustive', args.n_jobs)):
         start = time.perf_counter()
