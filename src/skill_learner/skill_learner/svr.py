@@ -272,6 +272,7 @@ class SVRSkill(SkillEstimator):
         """Scaled (X, Y) of the rows the search and the final models train on."""
         Xs, Ys = self.training_set(demos)
         rows = self._rows(self._data.sample_time)
+        self._data = None
         return Xs[rows], Ys[rows]
 
     def _fit_scaled(self, Xs: np.ndarray, Ys: np.ndarray) -> None:
