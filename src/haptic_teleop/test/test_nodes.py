@@ -87,9 +87,14 @@ def test_device_force_nan_and_stale_handling(ros_graph) -> None:
         msg.wrench.force.x = fx
         pub.publish(msg)
 
-    for _ in range(10):
+    def nan_refused() -> bool:
+        # The node may not have matched this publisher yet (discovery is slower under load)
+        # and a volatile message sent before that is lost: send until one is refused.
         send(math.nan)
         time.sleep(0.02)
+        return 'NaN' in proc.log()
+
+    ros_graph.wait_until(nan_refused, 10, 'the NaN force refused')
     old = now_stamp(node)
     old.sec -= 1
     for _ in range(10):
@@ -97,7 +102,6 @@ def test_device_force_nan_and_stale_handling(ros_graph) -> None:
         time.sleep(0.02)
     ros_graph.wait_until(lambda: len(poses) > 30, 10, 'poses')
     assert np.abs(xyz(poses[-1])).max() < 1e-6  # nothing moved the stylus
-    assert 'NaN' in proc.log()
     start_reply = ros_graph.call('/omni_device/start', Trigger)
     assert not start_reply.success and 'none' in start_reply.message
     deadline = time.monotonic() + 0.3
