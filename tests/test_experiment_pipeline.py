@@ -61,5 +61,6 @@ def test_reduced_experiment_robot_writes_the_letter(reduced_run):
 def test_reduced_experiment_guidance_moves_the_novice_toward_the_expert(reduced_run):
     svr = reduced_run[2]['letters']['3']['learners']['svr']
     unguided, guided = svr['novice_unguided']['lcss_5'], svr['novice_guided']['lcss_5']
-    # measured 2.5-2.8 % unguided (its own plan, 40 % slower) and 87-94 % guided
+    # measured 40-46 % unguided (its own plan, 40 % slower; scored from the writing onset) and
+    # 87-94 % guided in the main job
     assert guided >= 0.6 and guided >= unguided + 0.25, (unguided, guided)

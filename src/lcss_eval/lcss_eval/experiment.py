@@ -73,8 +73,16 @@ class StageError(RuntimeError):
     """A stage of the experiment failed."""
 
 
-class SkillLost(GraphError):
+class TrialLost(GraphError):
+    """A trial was not measured as run: it is repeated (:meth:`Experiment.retrying`)."""
+
+
+class SkillLost(TrialLost):
     """The learner stopped streaming a skill because the arm status went stale."""
+
+
+class RecordingLate(TrialLost):
+    """The recorder heard the novice's new device only after its writing had begun."""
 
 
 @dataclass
@@ -295,16 +303,19 @@ class Experiment:
         return duration, ended
 
     def retrying(self, what: str, trial):
-        """Run ``trial()``, repeated when the skill was lost (a stale arm status under load).
+        """Run ``trial()``, repeated when it was lost (:class:`TrialLost`).
 
         At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report.
         """
+        from std_srvs.srv import Trigger
+
         attempt = 1
         while True:
             try:
                 return trial()
-            except SkillLost as error:
-                self.graph.trigger('/bag_recorder/stop')
+            except TrialLost as error:
+                # Not a trigger: the recording may already be stopped ('not recording').
+                self.graph.call(Trigger, '/bag_recorder/stop')
                 self.graph.stop('omni_device_node')
                 if attempt == SKILL_ATTEMPTS:
                     raise
@@ -425,6 +436,7 @@ class Experiment:
         self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter))
         # A loaded machine can take seconds to match a new publisher: the recorder must hear
         # the new device before its hand moves, or the bag misses the head of the letter.
+        # Waiting until this process hears it makes that likely; the bag is checked below.
         self.topics.wait_device_poses(10, 30.0)
         if learner is not None:
             self.load_skill(letter, learner, True)
@@ -449,6 +461,12 @@ class Experiment:
             self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         self.graph.stop('omni_device_node')
+        heard = float(load_trajectory(bag, '/omni/pose')[0][0])
+        if heard > onset:
+            # Discovery of the new device can take seconds on a loaded machine; the experiment
+            # heard the device, the recorder (another process) had not yet.
+            raise RecordingLate(f'the recorder heard the device {heard - onset:.2f} s after '
+                                'the writing onset')
         # The novice writes from its onset (its reach to the letter's start is not writing);
         # a guided trial is the time the guidance ran.
         window, timing = (onset, np.inf), {}
@@ -470,8 +488,8 @@ class Experiment:
         """Run the simulated novice unguided, then guided by each learner's skill."""
         learners = self.report['letters'][letter]['learners']
         with self.progress(f"'{letter}': novice unguided"):
-            unguided = self.novice_trial(letter, 'novice_unguided', expert, None, start,
-                                         limit)
+            unguided = self.retrying(f"'{letter}' novice_unguided", lambda: self.novice_trial(
+                letter, 'novice_unguided', expert, None, start, limit))
         self.graph.start('guidance_node', guidance_params())
         for learner in self.args.learners:
             with self.progress(f"'{letter}': novice guided by {learner.upper()}"):

@@ -32,3 +32,43 @@ def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
     assert not (tmp_path / 'out' / 'report.json').exists()
     logs = {p.name for p in (tmp_path / 'out' / 'logs').iterdir()}
     assert {'arm_sim_node.log', 'skill_learner_node.log'} <= logs
+
+
+class StubGraph:
+    """Records the calls ``Experiment.retrying`` makes to clean up a lost trial."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def call(self, srv_type, service: str):
+        self.calls.append(('call', service))
+
+    def stop(self, exe: str):
+        self.calls.append(('stop', exe))
+
+
+def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
+    from lcss_eval.experiment import SKILL_ATTEMPTS, Experiment, RecordingLate, SkillLost
+
+    run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path)]))
+    run.graph = StubGraph()
+    outcomes = [RecordingLate('the recorder heard the device 1.20 s after the writing onset'),
+                SkillLost('stale arm status'), 'scores']
+
+    def trial():
+        outcome = outcomes.pop(0)
+        if isinstance(outcome, Exception):
+            raise outcome
+        return outcome
+
+    assert run.retrying("'3' novice_unguided", trial) == 'scores'
+    assert run.graph.calls == [('call', '/bag_recorder/stop'), ('stop', 'omni_device_node')] * 2
+    notes = run.report['notes'][-2:]
+    assert '1.20 s after the writing onset; attempt 2 of' in notes[0]
+    assert notes[1].endswith(f'stale arm status; attempt 3 of {SKILL_ATTEMPTS}')
+
+    def always_late():
+        raise RecordingLate('late')
+
+    with pytest.raises(RecordingLate):
+        run.retrying('again', always_late)
