@@ -40,7 +40,7 @@ import time
 import numpy as np
 
 from haptic_teleop.files import write_text_atomically
-from haptic_teleop.graph import CLIENT_SETTLE_S, ClientNode, die_with_parent
+from haptic_teleop.graph import CLIENT_SETTLE_S, ClientNode, node_preexec, rt_permitted
 from haptic_teleop.ros_util import EXECUTOR_ENV
 
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -224,21 +224,6 @@ def analyse(probe: Probe) -> dict:
     }
 
 
-def rt_permitted() -> bool:
-    """Whether this user may give a process SCHED_FIFO priority (CAP_SYS_NICE or root)."""
-    probe = 'import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))'
-    return subprocess.run([sys.executable, '-c', probe], capture_output=True).returncode == 0
-
-
-def _fifo(priority: int):
-    """Return a Popen ``preexec_fn``: die with this process, under SCHED_FIFO ``priority``."""
-    def prepare() -> None:
-        die_with_parent()
-        if priority > 0:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    return prepare
-
-
 def run_benchmark(args: argparse.Namespace, config: str) -> dict:
     """Start the graph in ``config`` (see :data:`CONFIGS`), measure and stop it."""
     executor, rt_priority = CONFIGS[config]
@@ -269,7 +254,7 @@ def run_benchmark(args: argparse.Namespace, config: str) -> dict:
                 chain = name in ('arm_sim', 'skill_learner', 'commander')
                 procs[name] = subprocess.Popen(
                     cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                    preexec_fn=_fifo(rt_priority if chain else 0))
+                    preexec_fn=node_preexec(rt_priority if chain else 0))
         probe = Probe()
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline:

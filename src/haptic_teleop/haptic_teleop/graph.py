@@ -42,6 +42,25 @@ def die_with_parent() -> None:
         pass
 
 
+def rt_permitted() -> bool:
+    """Whether this user may give a process SCHED_FIFO priority (CAP_SYS_NICE or root)."""
+    probe = 'import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))'
+    return subprocess.run([sys.executable, '-c', probe], capture_output=True).returncode == 0
+
+
+def node_preexec(priority: int = 0) -> Callable[[], None]:
+    """``preexec_fn`` of a node process: :func:`die_with_parent`, then SCHED_FIFO ``priority``.
+
+    ``priority`` 0 keeps normal scheduling. Every thread the node creates inherits the policy
+    (its middleware threads too), as the servo thread of a haptic device driver needs.
+    """
+    def prepare() -> None:
+        die_with_parent()
+        if priority > 0:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    return prepare
+
+
 class GraphError(RuntimeError):
     """A node died, a service failed or something did not appear in time."""
 
@@ -151,8 +170,12 @@ class Graph:
         return self.client_node.node
 
     # processes -----------------------------------------------------------------
-    def start(self, exe: str, params: dict[str, Any] | None = None) -> subprocess.Popen:
-        """Start console script ``exe`` with parameters; its output goes to log_dir."""
+    def start(self, exe: str, params: dict[str, Any] | None = None,
+              priority: int = 0) -> subprocess.Popen:
+        """Start console script ``exe`` with parameters; its output goes to log_dir.
+
+        ``priority`` > 0 runs the process under SCHED_FIFO (see :func:`rt_permitted`).
+        """
         path = BIN / exe
         if not path.exists():
             raise GraphError(f'executable {exe} is not installed in {BIN}')
@@ -162,7 +185,7 @@ class Graph:
         with open(self.log_dir / f'{exe}.log', 'ab') as log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, env=self.env,
-                                    preexec_fn=die_with_parent)
+                                    preexec_fn=node_preexec(priority))
         self.procs[exe] = proc
         self._starts.record(exe, time.monotonic())
         return proc

@@ -1,4 +1,4 @@
-"""Graph process handling: node processes do not outlive a killed runner; server restarts."""
+"""Graph process handling: killed runners, real-time node processes, server restarts."""
 
 import os
 import signal
@@ -7,7 +7,9 @@ import sys
 import textwrap
 import time
 
-from haptic_teleop.graph import StartLog
+import pytest
+
+from haptic_teleop.graph import StartLog, node_preexec, rt_permitted
 
 RUNNER = textwrap.dedent("""
     import subprocess, sys, time
@@ -38,6 +40,26 @@ def test_children_die_when_the_runner_is_killed() -> None:
     while alive(child) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not alive(child)
+
+
+POLICIES = textwrap.dedent("""
+    import os, threading
+    policies = [os.sched_getscheduler(0)]
+    worker = threading.Thread(target=lambda: policies.append(os.sched_getscheduler(0)))
+    worker.start()
+    worker.join()
+    print(*policies, os.sched_getparam(0).sched_priority)
+""")
+
+
+@pytest.mark.parametrize('priority', [0, 7])
+def test_a_real_time_node_process_and_its_threads_run_under_sched_fifo(priority: int) -> None:
+    if priority and not rt_permitted():
+        pytest.skip('SCHED_FIFO needs CAP_SYS_NICE')
+    done = subprocess.run([sys.executable, '-c', POLICIES], capture_output=True, text=True,
+                          preexec_fn=node_preexec(priority), check=True)
+    policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
+    assert done.stdout.split() == [str(policy), str(policy), str(priority)]
 
 
 def test_only_the_servers_own_restart_makes_its_clients_settle_again() -> None:

@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from haptic_teleop.graph import Graph, GraphError
+from haptic_teleop.graph import Graph, GraphError, rt_permitted
 from lcss_eval import report as rep
 from lcss_eval.metrics import trim_rest
 from lcss_eval.trajectory_io import load_trajectory, save_npz
@@ -49,6 +49,12 @@ NOVICE_SEED = 1
 DEVICE_RATE_HZ = 500.0
 NOVICE_DEVICE = {'hand': 'novice', 'seed': NOVICE_SEED, 'writing_surface': True,
                  'publish_rate': DEVICE_RATE_HZ}
+#: SCHED_FIFO priority of the novice trials' haptic loop (omni_device and guidance): on two
+#: shared cores the graph's other nodes delayed the guidance force by up to 20 ms under normal
+#: scheduling, and the guided hand fell into bursts of oscillation. Lab machines run the
+#: device driver's servo thread real-time; ours gets :data:`SERVO_PRIORITY_ABOVE` more.
+HAPTIC_PRIORITY = 40
+SERVO_PRIORITY_ABOVE = 10
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: Attempts of a skill run that the learner aborts because the arm status went stale.
@@ -222,6 +228,7 @@ class Experiment:
             'normalisation': 'LCSS length / expert length'}}
         self.graph: Graph | None = None
         self.topics: Topics | None = None
+        self.haptic_priority = 0
 
     # helpers --------------------------------------------------------------------------
     def rel(self, path: Path) -> str:
@@ -336,6 +343,17 @@ class Experiment:
             shutil.rmtree(self.out / name, ignore_errors=True)  # this runner's own output
         self.graph = Graph(self.out / 'logs')
         self.progress.say(f'ROS_DOMAIN_ID={self.graph.domain}, logs in {self.out / "logs"}')
+        self.haptic_priority = self.args.rt_priority
+        if self.haptic_priority and not rt_permitted():
+            self.haptic_priority = 0
+            self.report['notes'].append(
+                f'SCHED_FIFO {self.args.rt_priority} was refused (no CAP_SYS_NICE): the haptic '
+                'loop ran under normal scheduling, where a loaded machine delays forces.')
+        elif self.haptic_priority:
+            self.report['notes'].append(
+                f'The haptic loop ran as a haptic lab runs it: omni_device and guidance under '
+                f"SCHED_FIFO {self.haptic_priority}, guidance's servo thread under "
+                f'{self.haptic_priority + SERVO_PRIORITY_ABOVE}.')
         data = str(self.out)
         self.graph.start('arm_sim_node', {'data_root': data})
         self.graph.start('workspace_mapper_node', {'enabled': False})
@@ -433,7 +451,8 @@ class Experiment:
         """
         from std_srvs.srv import Trigger
 
-        self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter))
+        self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter),
+                         self.haptic_priority)
         # A loaded machine can take seconds to match a new publisher: the recorder must hear
         # the new device before its hand moves, or the bag misses the head of the letter.
         # Waiting until this process hears it makes that likely; the bag is checked below.
@@ -490,7 +509,8 @@ class Experiment:
         with self.progress(f"'{letter}': novice unguided"):
             unguided = self.retrying(f"'{letter}' novice_unguided", lambda: self.novice_trial(
                 letter, 'novice_unguided', expert, None, start, limit))
-        self.graph.start('guidance_node', guidance_params())
+        self.graph.start('guidance_node', guidance_params(self.haptic_priority),
+                         self.haptic_priority)
         for learner in self.args.learners:
             with self.progress(f"'{letter}': novice guided by {learner.upper()}"):
                 role = f'novice_guided_{learner}'
@@ -523,13 +543,17 @@ class Experiment:
         return 0
 
 
-def guidance_params() -> dict:
-    """guidance_node parameters of the novice study: the gains of guidance.novice_trial."""
+def guidance_params(priority: int = 0) -> dict:
+    """guidance_node parameters of the novice study: the gains of guidance.novice_trial.
+
+    Under SCHED_FIFO ``priority`` (> 0) the servo thread runs 10 above the rest of the node.
+    """
     from guidance.novice_trial import TRIAL_CONFIG
 
     return {'mode': 'active', 'stiffness': TRIAL_CONFIG.stiffness,
             'damping': TRIAL_CONFIG.damping, 'ramp_in': TRIAL_CONFIG.ramp_in,
-            'publish_rate': DEVICE_RATE_HZ}
+            'publish_rate': DEVICE_RATE_HZ,
+            'servo_priority': priority + SERVO_PRIORITY_ABOVE if priority else 0}
 
 
 def _raw_bytes(bag: Path) -> int:
@@ -553,6 +577,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         choices=list(rep.LEARNERS))
     parser.add_argument('--bags', default=str(REPO_BAGS),
                         help='directory of the expert demo bags (default: the shipped bags/)')
+    parser.add_argument('--rt-priority', type=int, default=HAPTIC_PRIORITY,
+                        choices=range(0, 90), metavar='0..89',
+                        help='SCHED_FIFO priority of the haptic loop (omni_device, guidance; '
+                        f'its servo thread +{SERVO_PRIORITY_ABOVE}) in the novice trials; 0: '
+                        f'normal scheduling (default: {HAPTIC_PRIORITY}, normal when refused)')
     parser.add_argument('--quick', action='store_true',
                         help='one demo per letter, no without-time ablation (the CI test)')
     return parser.parse_args(argv)

@@ -6,14 +6,19 @@ import sys
 import pytest
 
 from haptic_teleop.graph import param_arg
-from lcss_eval.experiment import parse_args
+from lcss_eval.experiment import guidance_params, parse_args
 
 
 def test_arguments_and_parameter_rendering():
     args = parse_args(['--letters', '3', 'b', '--learners', 'svr', '--quick'])
     assert args.letters == ['3', 'b'] and args.learners == ['svr'] and args.quick
-    with pytest.raises(SystemExit):
-        parse_args(['--letters', 'Q'])
+    assert args.rt_priority == 40 and parse_args(['--rt-priority', '0']).rt_priority == 0
+    for bad in (['--letters', 'Q'], ['--rt-priority', '99']):
+        with pytest.raises(SystemExit):
+            parse_args(bad)
+    # guidance's servo thread runs above the rest of the haptic loop, or not real-time at all
+    assert guidance_params(40)['servo_priority'] == 50
+    assert guidance_params(0)['servo_priority'] == 0
     assert param_arg('bag_paths', ['a b', "c'd"]) == 'bag_paths:=["a b", "c\'d"]'
     assert param_arg('use_time', False) == 'use_time:=false'
     assert param_arg('rate', 1.0) == 'rate:=1.0'
