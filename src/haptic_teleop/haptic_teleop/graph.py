@@ -107,12 +107,19 @@ class ClientNode:
         self._thread.start()
 
     def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
+        from rclpy.exceptions import InvalidHandle
+        from rclpy.executors import ExternalShutdownException, ShutdownException
 
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            pass
+        while self.context.ok():
+            try:
+                self._executor.spin_once()
+            except (ExternalShutdownException, ShutdownException):
+                return
+            except InvalidHandle:
+                # Another thread destroyed a subscription while this one built its wait set,
+                # between taking its QoS event handler and adding it (rclpy issue 1142, seen
+                # on a loaded machine). The next wait set leaves the subscription out.
+                continue
 
     def close(self) -> None:
         """Stop spinning, destroy the node and shut its context down."""

@@ -73,3 +73,42 @@ def test_only_the_servers_own_restart_makes_its_clients_settle_again() -> None:
     assert starts.server_of('/elsewhere/go') == 20.0
     starts.record('skill_learner_node', 30.0)
     assert starts.server_of('/skill_learner/start') == 30.0
+
+
+@pytest.mark.ros
+def test_the_client_keeps_spinning_while_other_threads_destroy_its_subscriptions() -> None:
+    from std_msgs.msg import Int32
+
+    from haptic_teleop.graph import ClientNode, claim_domain
+
+    domain, lock = claim_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    client = ClientNode('test_graph_client')
+    # Two busy processes load the cores, as the nodes of a run do: the race needs the spin
+    # thread preempted while it builds its wait set.
+    busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
+    try:
+        node = client.node
+        publisher = node.create_publisher(Int32, '/graph_test/stream', 10)
+        publishing = node.create_timer(0.001, lambda: publisher.publish(Int32(data=1)))
+        for k in range(100):  # a long wait set widens the window
+            node.create_subscription(Int32, f'/graph_test/idle_{k}', lambda msg: None, 1)
+        for _ in range(2000):  # as Experiment's wait_device_poses does, against a 1 kHz stream
+            sub = node.create_subscription(Int32, '/graph_test/stream', lambda msg: None, 10)
+            time.sleep(0.0002)
+            node.destroy_subscription(sub)
+        for process in busy:
+            process.kill()
+        received = []
+        node.create_subscription(Int32, '/graph_test/stream', received.append, 10)
+        deadline = time.monotonic() + 10.0
+        while len(received) < 10 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        node.destroy_timer(publishing)
+        assert len(received) >= 10, 'the spin thread died: no message arrives any more'
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
+        client.close()
+        lock.close()
