@@ -206,6 +206,17 @@ class RosGraph:
         self.wait_until(future.done, timeout, f'response of {service}')
         return future.result()
 
+    def set_parameter(self, node_name: str, name: str, value: Any):
+        """Set one parameter of a running node; return its SetParametersResult."""
+        from rcl_interfaces.msg import Parameter
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter as RclpyParameter
+
+        request = SetParameters.Request()
+        request.parameters = [Parameter(name=name, value=RclpyParameter(
+            name, value=value).get_parameter_value())]
+        return self.call(f'/{node_name}/set_parameters', SetParameters, request).results[0]
+
     def subscribe(self, topic: str, msg_type, qos=10) -> list:
         """Subscribe and return the list that incoming messages are appended to."""
         received: list = []

@@ -7,8 +7,6 @@ import time
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from rclpy.time import Time
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
@@ -113,11 +111,7 @@ def test_stale_non_finite_foreign_and_huge_commands_are_rejected(ros_graph, arm)
 
 
 def set_ink_path(ros_graph, path: str) -> None:
-    request = SetParameters.Request()
-    request.parameters = [Parameter(name='ink_path', value=ParameterValue(
-        type=ParameterType.PARAMETER_STRING, string_value=path))]
-    result = ros_graph.call('/arm_sim/set_parameters', SetParameters, request)
-    assert result.results[0].successful
+    assert ros_graph.set_parameter('arm_sim', 'ink_path', path).successful
 
 
 def inked(markers: list[Marker]) -> np.ndarray:

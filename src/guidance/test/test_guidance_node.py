@@ -95,17 +95,6 @@ def test_out_of_range_parameter_refused(ros_graph):
     assert 'force_limit out of range' in proc.log()
 
 
-def _set_parameter(ros_graph, name, value):
-    from rcl_interfaces.msg import Parameter, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.parameter import Parameter as RclpyParameter
-
-    request = SetParameters.Request()
-    value_msg: ParameterValue = RclpyParameter(name, value=value).get_parameter_value()
-    request.parameters = [Parameter(name=name, value=value_msg)]
-    return ros_graph.call('/guidance/set_parameters', SetParameters, request).results[0]
-
-
 def test_runtime_parameters_ranges_and_mode_switch(ros_graph):
     ros_graph.start('guidance_node', params={'stiffness': 100.0, 'damping': 0.0,
                                              'ramp_in': 0.02, 'passivity': False})
@@ -116,15 +105,16 @@ def test_runtime_parameters_ranges_and_mode_switch(ros_graph):
                          '1 N force')
     assert _norm(forces[-1]) == pytest.approx(1.0, abs=0.02)  # 100 N/m * 10 mm
 
-    refused = _set_parameter(ros_graph, 'stiffness', 5000.0)
+    refused = ros_graph.set_parameter('guidance', 'stiffness', 5000.0)
     assert not refused.successful
     assert 'range' in refused.reason.lower()
-    assert not _set_parameter(ros_graph, 'servo_rate', 500.0).successful  # start-up only
-    assert not _set_parameter(ros_graph, 'mode', 'wild').successful
+    # start-up only
+    assert not ros_graph.set_parameter('guidance', 'servo_rate', 500.0).successful
+    assert not ros_graph.set_parameter('guidance', 'mode', 'wild').successful
 
-    assert _set_parameter(ros_graph, 'stiffness', 250.0).successful
+    assert ros_graph.set_parameter('guidance', 'stiffness', 250.0).successful
     ros_graph.wait_until(lambda: abs(_norm(forces[-1]) - 2.5) < 0.05, 20.0, '2.5 N force')
-    assert _set_parameter(ros_graph, 'mode', 'off').successful
+    assert ros_graph.set_parameter('guidance', 'mode', 'off').successful
     switched = len(forces)
     time.sleep(0.3)
     assert max(_norm(m) for m in list(forces)[switched + 10:]) == 0.0

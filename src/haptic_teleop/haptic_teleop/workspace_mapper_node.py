@@ -6,7 +6,8 @@ ahead with /omni/twist) into the arm's frame and publishes on /arm/cmd_vel
 stamped now. Poses with NaN are dropped, out-of-box poses clamped (both with a warning). When
 the device pose is stale (older than 100 ms) nothing is published, so the arm halts; without
 a fresh /arm/ee_pose only the feed-forward term is sent. ``enabled: false`` leaves
-/arm/cmd_vel to another commander (the skill learner).
+/arm/cmd_vel to another commander (the skill learner) and unsubscribes from the device and
+arm streams, which would cost a fifth of a core at a 500 Hz device rate for nothing.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ class WorkspaceMapperNode(Node):
         self.max_speed = ros_util.declare_float(self, 'max_speed', 0.5, 0.01, 2.0,
                                                 'Command speed limit (m/s).')
         self.add_on_set_parameters_callback(self._on_parameters)
+        self.add_post_set_parameters_callback(lambda params: self._listen(self.enabled))
         self.device_vel = np.zeros(3)
         self.twist_stamp = None
         self.ee_pos: np.ndarray | None = None
@@ -56,12 +58,8 @@ class WorkspaceMapperNode(Node):
         self.device_stamp = None
         self.streaming = False
         self.cmd_pub = self.create_publisher(TwistStamped, '/arm/cmd_vel', ros_util.STREAM_QOS)
-        self.create_subscription(PoseStamped, '/omni/pose', self._on_device_pose,
-                                 ros_util.STREAM_QOS)
-        self.create_subscription(TwistStamped, '/omni/twist', self._on_device_twist,
-                                 ros_util.STREAM_QOS)
-        self.create_subscription(PoseStamped, '/arm/ee_pose', self._on_ee_pose,
-                                 ros_util.STREAM_QOS)
+        self.streams: list = []
+        self._listen(self.enabled)
         self.create_timer(0.1, self._watch_device)
         self.get_logger().info(
             f'map scale {self.wmap.scale.tolist()} offset {self.wmap.offset.tolist()}, '
@@ -75,6 +73,21 @@ class WorkspaceMapperNode(Node):
                 return SetParametersResult(successful=False,
                                            reason='workspace_config is fixed at start-up')
         return SetParametersResult(successful=True)
+
+    def _listen(self, enabled: bool) -> None:
+        """Subscribe to the device and arm streams while enabled, else unsubscribe."""
+        if enabled and not self.streams:
+            self.streams = [
+                self.create_subscription(PoseStamped, '/omni/pose', self._on_device_pose,
+                                         ros_util.STREAM_QOS),
+                self.create_subscription(TwistStamped, '/omni/twist', self._on_device_twist,
+                                         ros_util.STREAM_QOS),
+                self.create_subscription(PoseStamped, '/arm/ee_pose', self._on_ee_pose,
+                                         ros_util.STREAM_QOS)]
+        elif not enabled:
+            for subscription in self.streams:
+                self.destroy_subscription(subscription)
+            self.streams = []
 
     def _watch_device(self) -> None:
         """Log when the device stream starts or goes stale (commands stop with it)."""

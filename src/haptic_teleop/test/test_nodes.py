@@ -137,16 +137,10 @@ def test_writing_surface_holds_the_stylus_on_the_paper(ros_graph) -> None:
 
 @pytest.mark.ros
 def test_device_rejects_unknown_glyph_parameter_and_keeps_running(ros_graph) -> None:
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-
     proc = ros_graph.start('omni_device_node', {'hand': 'expert', 'glyph': 'b'})
-    request = SetParameters.Request()
-    request.parameters = [Parameter(name='glyph', value=ParameterValue(
-        type=ParameterType.PARAMETER_STRING, string_value='b#'))]
-    reply = ros_graph.call('/omni_device/set_parameters', SetParameters, request)
-    assert not reply.results[0].successful
-    assert "unknown glyph(s) ['#']" in reply.results[0].reason
+    reply = ros_graph.set_parameter('omni_device', 'glyph', 'b#')
+    assert not reply.successful
+    assert "unknown glyph(s) ['#']" in reply.reason
     assert proc.alive()
     bad = ros_graph.start('omni_device_node', {'glyph': 'é'}, name='bad_device')
     bad.popen.wait(30)
@@ -194,6 +188,18 @@ def test_mapper_commands_toward_mapped_target(ros_graph) -> None:
     time.sleep(0.3)
     assert len(cmds) == count  # stale and NaN poses produce no command
     assert 'NaN' in proc.log() and proc.alive()
+    # Disabled, the mapper leaves the streams (a 500 Hz device would cost it CPU for nothing)
+    assert ros_graph.set_parameter('workspace_mapper', 'enabled', False).successful
+    ros_graph.wait_until(lambda: device.get_subscription_count() == 0
+                         and ee.get_subscription_count() == 0, 15, 'mapper unsubscribed')
+    assert ros_graph.set_parameter('workspace_mapper', 'enabled', True).successful
+    ros_graph.wait_until(lambda: device.get_subscription_count() > 0, 15, 'mapper subscribed')
+    count = len(cmds)
+    for _ in range(20):
+        ee.publish(pose(0.30, 0.0, 0.011))
+        device.publish(pose(0.01, 0.02, 0.0))
+        time.sleep(0.01)
+    ros_graph.wait_until(lambda: len(cmds) > count, 10, 'commands after re-enabling')
 
 
 def mcap_messages(bag: Path) -> list:

@@ -375,7 +375,7 @@ class Experiment:
         for index, name in enumerate(demos, start=1):
             _, device = load_trajectory(self.bags / name, '/omni/pose')
             self.reset_arm(_workspace_map().to_robot(device[0]))
-            self.graph.set_params('workspace_mapper', {'enabled': True})
+            self.enable_mapper()
             bag = self.record(f'{letter}_expert_{index}')
             seq, _ = self.topics.state('/bag_player/state')
             self.graph.set_params('bag_player', {'bag_path': name})
@@ -387,6 +387,17 @@ class Experiment:
             self.graph.set_params('workspace_mapper', {'enabled': False})
             recorded.append(bag)
         return recorded
+
+    def enable_mapper(self) -> None:
+        """Enable workspace_mapper and wait until it subscribes to /omni/pose again.
+
+        Disabled, the mapper leaves the device streams, which the novice trials send at 500 Hz.
+        """
+        self.graph.set_params('workspace_mapper', {'enabled': True})
+        node = self.graph.node
+        self.graph.wait(lambda: any(info.node_name == 'workspace_mapper' for info in
+                                    node.get_subscriptions_info_by_topic('/omni/pose')),
+                        30.0, "workspace_mapper's /omni/pose subscription")
 
     def train(self, letter: str, learner: str, use_time: bool, bags: list[Path]) -> dict:
         """Train one learner through skill_learner's ~/train; return its JSON summary."""
