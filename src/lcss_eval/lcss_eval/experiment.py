@@ -37,9 +37,12 @@ REPO_BAGS = Path(__file__).resolve().parents[3] / 'bags'
 #: The shipped expert demos per letter (directory names under bags/).
 DEMOS = {'3': ['expert_3_1'], 'b': ['expert_b_1', 'expert_b_2'],
          'ML': ['expert_ML_1', 'expert_ML_2']}
-#: What bag_recorder records in every bag of a run (its topic set is fixed at start-up).
+#: What bag_recorder records in every bag of a run (its topic set is fixed at start-up): the
+#: arm's status and commands, the device pose and force, the skill's targets. Not /omni/twist
+#: and /omni/pen_down, which no score reads: at the novice device's 500 Hz they would double
+#: the recorder's load on the two cores the haptic loop needs.
 RECORD_TOPICS = ['/arm/ee_pose', '/arm/ee_twist', '/arm/pen_contact', '/arm/cmd_vel',
-                 '/omni/pose', '/omni/twist', '/omni/pen_down', '/omni/force', '/skill/target']
+                 '/omni/pose', '/omni/force', '/skill/target']
 SCORE_KEYS = ('lcss_5', 'lcss_2_5', 'dtw', 'frechet', 'endpoint_error_m')
 #: /skill/state values after which a started skill has ended.
 SKILL_ENDED = {'finished', 'idle', 'error'}
