@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from haptic_teleop.bag_io import read_trajectory
+from haptic_teleop.files import write_text_atomically
 from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.trajectory import Trajectory
 from haptic_teleop.workspace import default_map
@@ -206,13 +207,19 @@ def print_table(results: dict) -> None:
                   f'joblib speed-up {s["speedup_fast"]:.2f}x')
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def letter_arguments(description: str) -> argparse.ArgumentParser:
+    """Command line shared by the learner benchmarks: --out, --bags, --letters, --learners."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument('--out', type=Path, default=Path('out/bench'), help='output directory')
     parser.add_argument('--bags', type=Path, default=Path(__file__).resolve().parents[1] / 'bags')
     parser.add_argument('--letters', nargs='+', default=['3', 'b', 'ML'], choices=list(PAPER))
     parser.add_argument('--learners', nargs='+', default=['nn', 'svr'], choices=['nn', 'svr'])
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark."""
+    parser = letter_arguments(__doc__.splitlines()[0])
     parser.add_argument('--exhaustive', nargs='*', default=['3'],
                         help='letters on which to time the exhaustive 21 x 21 search')
     parser.add_argument('--n-jobs', type=int, default=2)
@@ -231,9 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     results['load_avg_end'] = os.getloadavg()
     print_table(results)
     path = args.out / 'bench_learners.json'
-    tmp = path.with_name(f'.{path.name}.tmp')
-    tmp.write_text(json.dumps(results, indent=1))
-    os.replace(tmp, path)
+    write_text_atomically(path, json.dumps(results, indent=1))
     print(f'wrote {path}')
     return 0
 

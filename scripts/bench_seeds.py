@@ -13,7 +13,6 @@ Prints a table and writes ``bench_seeds.json`` into ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 from pathlib import Path
@@ -21,7 +20,7 @@ import sys
 import tempfile
 import time
 
-from bench_learners import PAPER, closed_loop, load_demos, perturbed
+from bench_learners import PAPER, closed_loop, letter_arguments, load_demos, perturbed
 import numpy as np
 
 from haptic_teleop.files import write_text_atomically
@@ -87,11 +86,7 @@ def print_table(results: dict, perturbations: int) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--out', type=Path, default=Path('out/bench'), help='output directory')
-    parser.add_argument('--bags', type=Path, default=Path(__file__).resolve().parents[1] / 'bags')
-    parser.add_argument('--letters', nargs='+', default=['3', 'b', 'ML'], choices=list(PAPER))
-    parser.add_argument('--learners', nargs='+', default=['svr', 'nn'], choices=['nn', 'svr'])
+    parser = letter_arguments(__doc__.splitlines()[0])
     parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2, 3, 4])
     parser.add_argument('--perturbations', type=int, default=40)
     args = parser.parse_args(argv)
