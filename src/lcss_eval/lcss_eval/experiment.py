@@ -15,7 +15,7 @@ the run with a non-zero exit and says which stage failed and why.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 import json
@@ -346,17 +346,8 @@ class Experiment:
             shutil.rmtree(self.out / name, ignore_errors=True)  # this runner's own output
         self.graph = Graph(self.out / 'logs')
         self.progress.say(f'ROS_DOMAIN_ID={self.graph.domain}, logs in {self.out / "logs"}')
-        self.haptic_priority = self.args.rt_priority
-        if self.haptic_priority and not rt_permitted():
-            self.haptic_priority = 0
-            self.report['notes'].append(
-                f'SCHED_FIFO {self.args.rt_priority} was refused (no CAP_SYS_NICE): the haptic '
-                'loop ran under normal scheduling, where a loaded machine delays forces.')
-        elif self.haptic_priority:
-            self.report['notes'].append(
-                f'The haptic loop ran as a haptic lab runs it: omni_device and guidance under '
-                f"SCHED_FIFO {self.haptic_priority}, guidance's servo thread under "
-                f'{self.haptic_priority + SERVO_PRIORITY_ABOVE}.')
+        self.haptic_priority, note = haptic_loop_priority(self.args.rt_priority)
+        self.report['notes'].append(note)
         data = str(self.out)
         self.graph.start('arm_sim_node', {'data_root': data})
         self.graph.start('workspace_mapper_node', {'enabled': False})
@@ -555,6 +546,19 @@ class Experiment:
         p.say(f'finished; wrote {", ".join(str(w.relative_to(self.out)) for w in written[:2])}'
               f' and {len(written) - 2} figures in {self.out}')
         return 0
+
+
+def haptic_loop_priority(requested: int,
+                         permitted: Callable[[], bool] = rt_permitted) -> tuple[int, str]:
+    """SCHED_FIFO priority of the novice trials' haptic loop (0: normal) and the report's note."""
+    if not requested:
+        return 0, 'The haptic loop ran under normal scheduling (--rt-priority 0).'
+    if not permitted():
+        return 0, (f'SCHED_FIFO {requested} was refused (no CAP_SYS_NICE): the haptic loop ran '
+                   'under normal scheduling, where a loaded machine delays forces.')
+    return requested, (f'The haptic loop ran as a haptic lab runs it: omni_device and guidance '
+                       f"under SCHED_FIFO {requested}, guidance's servo thread under "
+                       f'{requested + SERVO_PRIORITY_ABOVE}.')
 
 
 def guidance_params(priority: int = 0) -> dict:

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from haptic_teleop.graph import param_arg
-from lcss_eval.experiment import guidance_params, parse_args
+from lcss_eval.experiment import guidance_params, haptic_loop_priority, parse_args
 
 
 def test_arguments_and_parameter_rendering():
@@ -19,6 +19,15 @@ def test_arguments_and_parameter_rendering():
     # guidance's servo thread runs above the rest of the haptic loop, or not real-time at all
     assert guidance_params(40)['servo_priority'] == 50
     assert guidance_params(0)['servo_priority'] == 0
+
+
+def test_the_report_says_how_the_haptic_loop_was_scheduled():
+    priority, note = haptic_loop_priority(40, permitted=lambda: True)
+    assert priority == 40 and 'SCHED_FIFO 40' in note and 'under 50' in note
+    priority, note = haptic_loop_priority(40, permitted=lambda: False)
+    assert priority == 0 and 'refused' in note and 'normal scheduling' in note
+    priority, note = haptic_loop_priority(0, permitted=lambda: True)
+    assert priority == 0 and 'normal scheduling' in note
     assert param_arg('bag_paths', ['a b', "c'd"]) == 'bag_paths:=["a b", "c\'d"]'
     assert param_arg('use_time', False) == 'use_time:=false'
     assert param_arg('rate', 1.0) == 'rate:=1.0'
