@@ -361,7 +361,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.seconds <= 0.0:
         parser.error('--seconds must be positive')
     configs = list(args.configs)
-    if any(CONFIGS[c][1] for c in configs) and not rt_permitted():
+    highest = max(CONFIGS[c][1] for c in configs) + 10  # guidance's servo thread
+    if any(CONFIGS[c][1] for c in configs) and not rt_permitted(highest):
         print('SCHED_FIFO is not permitted for this user (needs CAP_SYS_NICE): skipping '
               + ', '.join(c for c in configs if CONFIGS[c][1]))
         configs = [c for c in configs if not CONFIGS[c][1]]

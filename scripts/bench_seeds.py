@@ -87,6 +87,7 @@ def print_table(results: dict, perturbations: int) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark."""
     parser = letter_arguments(__doc__.splitlines()[0])
+    parser.set_defaults(learners=['svr', 'nn'])
     parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2, 3, 4])
     parser.add_argument('--perturbations', type=int, default=40)
     args = parser.parse_args(argv)

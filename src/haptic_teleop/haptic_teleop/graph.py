@@ -42,9 +42,12 @@ def die_with_parent() -> None:
         pass
 
 
-def rt_permitted() -> bool:
-    """Whether this user may give a process SCHED_FIFO priority (CAP_SYS_NICE or root)."""
-    probe = 'import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))'
+def rt_permitted(priority: int = 1) -> bool:
+    """Whether this user may run a process under SCHED_FIFO ``priority``.
+
+    Root and CAP_SYS_NICE may; otherwise RLIMIT_RTPRIO bounds the priority.
+    """
+    probe = f'import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param({priority:d}))'
     return subprocess.run([sys.executable, '-c', probe], capture_output=True).returncode == 0
 
 
@@ -52,7 +55,8 @@ def node_preexec(priority: int = 0) -> Callable[[], None]:
     """``preexec_fn`` of a node process: :func:`die_with_parent`, then SCHED_FIFO ``priority``.
 
     ``priority`` 0 keeps normal scheduling. Every thread the node creates inherits the policy
-    (its middleware threads too), as the servo thread of a haptic device driver needs.
+    (its middleware threads too), as the servo thread of a haptic device driver needs; so do
+    processes it starts (worker pools): keep busy workers out of real-time nodes.
     """
     def prepare() -> None:
         die_with_parent()
@@ -103,23 +107,30 @@ class ClientNode:
         self.node = rclpy.create_node(name, context=self.context)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
+        self.wait_set_races = 0
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
         from rclpy.exceptions import InvalidHandle
-        from rclpy.executors import ExternalShutdownException, ShutdownException
+        from rclpy.executors import ExternalShutdownException
 
-        while self.context.ok():
+        while True:
             try:
-                self._executor.spin_once()
-            except (ExternalShutdownException, ShutdownException):
+                self._executor.spin()  # returns once the executor or the context shuts down
+                return
+            except ExternalShutdownException:
                 return
             except InvalidHandle:
                 # Another thread destroyed a subscription while this one built its wait set,
-                # between taking its QoS event handler and adding it (rclpy issue 1142, seen
-                # on a loaded machine). The next wait set leaves the subscription out.
-                continue
+                # between taking its QoS event handler and adding it (rclpy issues 1142 and
+                # 1284, seen on a loaded machine). The next wait set leaves it out.
+                self.wait_set_races += 1
+
+    @property
+    def spinning(self) -> bool:
+        """Whether the spin thread still runs (it dies only on an unexpected error)."""
+        return self._thread.is_alive()
 
     def close(self) -> None:
         """Stop spinning, destroy the node and shut its context down."""
@@ -190,9 +201,13 @@ class Graph:
         for name, value in (params or {}).items():
             cmd += ['-p', param_arg(name, value)]
         with open(self.log_dir / f'{exe}.log', 'ab') as log:
-            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, env=self.env,
-                                    preexec_fn=node_preexec(priority))
+            try:
+                proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                        stdin=subprocess.DEVNULL, env=self.env,
+                                        preexec_fn=node_preexec(priority))
+            except (OSError, subprocess.SubprocessError) as error:
+                raise GraphError(f'{exe} did not start (SCHED_FIFO {priority}?): {error}'
+                                 ) from error
         self.procs[exe] = proc
         self._starts.record(exe, time.monotonic())
         return proc
@@ -203,7 +218,10 @@ class Graph:
         return path.read_text(errors='replace')[-chars:] if path.exists() else ''
 
     def check_alive(self) -> None:
-        """Raise GraphError naming the first process that exited."""
+        """Raise GraphError naming the first process that exited, or a dead client thread."""
+        if not self.client_node.spinning:
+            raise GraphError("the runner's client node stopped spinning (see the traceback "
+                             'above): no replies or messages can arrive any more')
         for exe, proc in self.procs.items():
             if proc.poll() is not None:
                 raise GraphError(f'node {exe} exited with status {proc.returncode}:\n'

@@ -50,7 +50,6 @@ class WorkspaceMapperNode(Node):
         self.max_speed = ros_util.declare_float(self, 'max_speed', 0.5, 0.01, 2.0,
                                                 'Command speed limit (m/s).')
         self.add_on_set_parameters_callback(self._on_parameters)
-        self.add_post_set_parameters_callback(lambda params: self._listen(self.enabled))
         self.device_vel = np.zeros(3)
         self.twist_stamp = None
         self.ee_pos: np.ndarray | None = None
@@ -60,6 +59,7 @@ class WorkspaceMapperNode(Node):
         self.cmd_pub = self.create_publisher(TwistStamped, '/arm/cmd_vel', ros_util.STREAM_QOS)
         self.streams: list = []
         self._listen(self.enabled)
+        self.add_post_set_parameters_callback(self._after_parameters)
         self.create_timer(0.1, self._watch_device)
         self.get_logger().info(
             f'map scale {self.wmap.scale.tolist()} offset {self.wmap.offset.tolist()}, '
@@ -74,6 +74,10 @@ class WorkspaceMapperNode(Node):
                                            reason='workspace_config is fixed at start-up')
         return SetParametersResult(successful=True)
 
+    def _after_parameters(self, params) -> None:
+        if any(param.name == 'enabled' for param in params):
+            self._listen(self.enabled)
+
     def _listen(self, enabled: bool) -> None:
         """Subscribe to the device and arm streams while enabled, else unsubscribe."""
         if enabled and not self.streams:
@@ -84,10 +88,12 @@ class WorkspaceMapperNode(Node):
                                          ros_util.STREAM_QOS),
                 self.create_subscription(PoseStamped, '/arm/ee_pose', self._on_ee_pose,
                                          ros_util.STREAM_QOS)]
-        elif not enabled:
+        elif not enabled and self.streams:
             for subscription in self.streams:
                 self.destroy_subscription(subscription)
             self.streams = []
+            self.device_stamp, self.streaming = None, False
+            self.get_logger().info('disabled: /arm/cmd_vel is left to other commanders')
 
     def _watch_device(self) -> None:
         """Log when the device stream starts or goes stale (commands stop with it)."""

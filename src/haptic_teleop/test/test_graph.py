@@ -76,13 +76,14 @@ def test_only_the_servers_own_restart_makes_its_clients_settle_again() -> None:
 
 
 @pytest.mark.ros
-def test_the_client_keeps_spinning_while_other_threads_destroy_its_subscriptions() -> None:
+def test_the_client_keeps_spinning_while_other_threads_destroy_its_subscriptions(
+        monkeypatch: pytest.MonkeyPatch) -> None:
     from std_msgs.msg import Int32
 
     from haptic_teleop.graph import ClientNode, claim_domain
 
     domain, lock = claim_domain()
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     client = ClientNode('test_graph_client')
     # Two busy processes load the cores, as the nodes of a run do: the race needs the spin
     # thread preempted while it builds its wait set.
@@ -105,7 +106,7 @@ def test_the_client_keeps_spinning_while_other_threads_destroy_its_subscriptions
         while len(received) < 10 and time.monotonic() < deadline:
             time.sleep(0.01)
         node.destroy_timer(publishing)
-        assert len(received) >= 10, 'the spin thread died: no message arrives any more'
+        assert client.spinning and len(received) >= 10, 'the spin thread died'
     finally:
         for process in busy:
             process.kill()

@@ -192,6 +192,13 @@ def test_mapper_commands_toward_mapped_target(ros_graph) -> None:
     assert ros_graph.set_parameter('workspace_mapper', 'enabled', False).successful
     ros_graph.wait_until(lambda: device.get_subscription_count() == 0
                          and ee.get_subscription_count() == 0, 15, 'mapper unsubscribed')
+    count = len(cmds)
+    for _ in range(20):
+        ee.publish(pose(0.30, 0.0, 0.011))
+        device.publish(pose(0.01, 0.02, 0.0))
+        time.sleep(0.01)
+    time.sleep(0.2)
+    assert len(cmds) == count and 'disabled' in proc.log()
     assert ros_graph.set_parameter('workspace_mapper', 'enabled', True).successful
     ros_graph.wait_until(lambda: device.get_subscription_count() > 0, 15, 'mapper subscribed')
     count = len(cmds)

@@ -548,14 +548,19 @@ class Experiment:
         return 0
 
 
-def haptic_loop_priority(requested: int,
-                         permitted: Callable[[], bool] = rt_permitted) -> tuple[int, str]:
-    """SCHED_FIFO priority of the novice trials' haptic loop (0: normal) and the report's note."""
+def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_permitted
+                         ) -> tuple[int, str]:
+    """SCHED_FIFO priority of the novice trials' haptic loop (0: normal) and the report's note.
+
+    ``permitted(p)`` tells whether SCHED_FIFO ``p`` is allowed; the servo thread needs the
+    highest, ``requested + SERVO_PRIORITY_ABOVE``.
+    """
     if not requested:
         return 0, 'The haptic loop ran under normal scheduling (--rt-priority 0).'
-    if not permitted():
-        return 0, (f'SCHED_FIFO {requested} was refused (no CAP_SYS_NICE): the haptic loop ran '
-                   'under normal scheduling, where a loaded machine delays forces.')
+    if not permitted(requested + SERVO_PRIORITY_ABOVE):
+        return 0, (f'SCHED_FIFO {requested + SERVO_PRIORITY_ABOVE} was refused (needs '
+                   'CAP_SYS_NICE or RLIMIT_RTPRIO): the haptic loop ran under normal '
+                   'scheduling, where a loaded machine delays forces.')
     return requested, (f'The haptic loop ran as a haptic lab runs it: omni_device and guidance '
                        f"under SCHED_FIFO {requested}, guidance's servo thread under "
                        f'{requested + SERVO_PRIORITY_ABOVE}.')
@@ -564,7 +569,8 @@ def haptic_loop_priority(requested: int,
 def guidance_params(priority: int = 0) -> dict:
     """guidance_node parameters of the novice study: the gains of guidance.novice_trial.
 
-    Under SCHED_FIFO ``priority`` (> 0) the servo thread runs 10 above the rest of the node.
+    Under SCHED_FIFO ``priority`` (> 0) the servo thread runs :data:`SERVO_PRIORITY_ABOVE`
+    above the rest of the node.
     """
     from guidance.novice_trial import TRIAL_CONFIG
 
@@ -584,6 +590,14 @@ def _workspace_map():
     return default_map()
 
 
+def _priority(text: str) -> int:
+    """Parse a SCHED_FIFO priority for the haptic loop: 0 (normal scheduling) to 89."""
+    value = int(text)
+    if not 0 <= value <= 99 - SERVO_PRIORITY_ABOVE:
+        raise argparse.ArgumentTypeError(f'{value} is not in 0..{99 - SERVO_PRIORITY_ABOVE}')
+    return value
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command line of ``skill_experiment``."""
     parser = argparse.ArgumentParser(
@@ -595,8 +609,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         choices=list(rep.LEARNERS))
     parser.add_argument('--bags', default=str(REPO_BAGS),
                         help='directory of the expert demo bags (default: the shipped bags/)')
-    parser.add_argument('--rt-priority', type=int, default=HAPTIC_PRIORITY,
-                        choices=range(0, 90), metavar='0..89',
+    parser.add_argument('--rt-priority', type=_priority, default=HAPTIC_PRIORITY,
+                        metavar='0..89',
                         help='SCHED_FIFO priority of the haptic loop (omni_device, guidance; '
                         f'its servo thread +{SERVO_PRIORITY_ABOVE}) in the novice trials; 0: '
                         f'normal scheduling (default: {HAPTIC_PRIORITY}, normal when refused)')

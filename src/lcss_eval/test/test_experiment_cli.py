@@ -22,11 +22,12 @@ def test_arguments_and_parameter_rendering():
 
 
 def test_the_report_says_how_the_haptic_loop_was_scheduled():
-    priority, note = haptic_loop_priority(40, permitted=lambda: True)
+    priority, note = haptic_loop_priority(40, permitted=lambda p: True)
     assert priority == 40 and 'SCHED_FIFO 40' in note and 'under 50' in note
-    priority, note = haptic_loop_priority(40, permitted=lambda: False)
-    assert priority == 0 and 'refused' in note and 'normal scheduling' in note
-    priority, note = haptic_loop_priority(0, permitted=lambda: True)
+    # the servo thread's 50 is what must be allowed (RLIMIT_RTPRIO 45 allows 40, not 50)
+    priority, note = haptic_loop_priority(40, permitted=lambda p: p <= 45)
+    assert priority == 0 and 'SCHED_FIFO 50 was refused' in note and 'normal scheduling' in note
+    priority, note = haptic_loop_priority(0, permitted=lambda p: True)
     assert priority == 0 and 'normal scheduling' in note
     assert param_arg('bag_paths', ['a b', "c'd"]) == 'bag_paths:=["a b", "c\'d"]'
     assert param_arg('use_time', False) == 'use_time:=false'
