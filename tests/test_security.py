@@ -155,19 +155,19 @@ NODE_MODULES = sorted(p for p in MODULES
 UNCONFINED: dict[str, str] = {}
 
 
+PATH_NODE_MODULES = [p for p in NODE_MODULES if _declared_path_parameters(_tree(p))]
+
+
 def test_every_node_with_path_parameters_is_found():
-    with_paths = {p.name for p in NODE_MODULES if _declared_path_parameters(_tree(p))}
-    assert with_paths >= {'bag_recorder_node.py', 'bag_player_node.py', 'learner_node.py',
-                          'evaluator_node.py', 'guidance_node.py', 'arm_sim_node.py',
-                          'workspace_mapper_node.py'}
+    assert {p.name for p in PATH_NODE_MODULES} >= {
+        'bag_recorder_node.py', 'bag_player_node.py', 'learner_node.py', 'evaluator_node.py',
+        'guidance_node.py', 'arm_sim_node.py', 'workspace_mapper_node.py'}
 
 
-@pytest.mark.parametrize('path', NODE_MODULES, ids=lambda p: p.name)
+@pytest.mark.parametrize('path', PATH_NODE_MODULES, ids=lambda p: p.name)
 def test_nodes_confine_path_parameters_with_resolve_inside(path, request):
     tree = _tree(path)
     params = _declared_path_parameters(tree)
-    if not params:
-        pytest.skip(f'{path.name} declares no path parameters')
     if path.name in UNCONFINED:
         request.applymarker(pytest.mark.xfail(strict=True, reason=UNCONFINED[path.name]))
     assert _uses_resolve_inside(tree), f'{path.name} declares {params} without resolve_inside'
