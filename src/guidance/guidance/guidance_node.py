@@ -214,11 +214,15 @@ class GuidanceNode(Node):
         self._last_tick_time = now
         force = self.renderer.tick(now, elapsed if elapsed > 0.0 else self._dt)
         if self._force_rate.due(deadline):
-            self._publish_force(force)
+            self._publish_force(force, computed_at=now)
 
-    def _publish_force(self, force: np.ndarray) -> None:
+    def _publish_force(self, force: np.ndarray, computed_at: float | None = None) -> None:
+        """Publish ``force``, stamped when it was computed (``computed_at``, time.time())."""
+        stamp = self.get_clock().now()
+        if computed_at is not None:  # a thread preempted before it stamps must not date it later
+            stamp -= Duration(seconds=max(0.0, time.time() - computed_at))
         msg = WrenchStamped()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp.to_msg()
         msg.header.frame_id = 'omni'
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(f) for f in force)
         self.force_pub.publish(msg)
