@@ -1,5 +1,6 @@
 """Real node processes over DDS (ros_graph fixture)."""
 
+from collections.abc import Callable
 import json
 import math
 from pathlib import Path
@@ -164,15 +165,24 @@ def test_mapper_commands_toward_mapped_target(ros_graph) -> None:
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
         return msg
 
-    for _ in range(20):
-        ee.publish(pose(0.30, 0.0, 0.011))
-        t = TwistStamped()
-        t.header.stamp = now_stamp(node)
-        t.twist.linear.x = 0.02
-        twist.publish(t)
-        device.publish(pose(0.01, 0.02, 0.0))  # maps to (0.31, 0.02, 0.001)
-        time.sleep(0.01)
-    ros_graph.wait_until(lambda: len(cmds) >= 10, 10, 'commands')
+    def drive(until: Callable[[], bool], what: str) -> None:
+        """Stream arm, twist and device poses until ``until()``.
+
+        Under load the mapper's /arm/cmd_vel may match this client's subscription only after
+        its first commands.
+        """
+        deadline = time.monotonic() + 15.0
+        while not until():
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            ee.publish(pose(0.30, 0.0, 0.011))
+            t = TwistStamped()
+            t.header.stamp = now_stamp(node)
+            t.twist.linear.x = 0.02
+            twist.publish(t)
+            device.publish(pose(0.01, 0.02, 0.0))  # maps to (0.31, 0.02, 0.001)
+            time.sleep(0.01)
+
+    drive(lambda: len(cmds) >= 10, 'commands')
     v = cmds[-1].twist.linear
     # feed-forward 0.02 in x plus kp * (target - ee) = 10 * (0.01, 0.02, -0.01)
     np.testing.assert_allclose([v.x, v.y, v.z], [0.12, 0.2, -0.1], atol=1e-6)
@@ -202,11 +212,7 @@ def test_mapper_commands_toward_mapped_target(ros_graph) -> None:
     assert ros_graph.set_parameter('workspace_mapper', 'enabled', True).successful
     ros_graph.wait_until(lambda: device.get_subscription_count() > 0, 15, 'mapper subscribed')
     count = len(cmds)
-    for _ in range(20):
-        ee.publish(pose(0.30, 0.0, 0.011))
-        device.publish(pose(0.01, 0.02, 0.0))
-        time.sleep(0.01)
-    ros_graph.wait_until(lambda: len(cmds) > count, 10, 'commands after re-enabling')
+    drive(lambda: len(cmds) > count, 'commands after re-enabling')
 
 
 def mcap_messages(bag: Path) -> list:
