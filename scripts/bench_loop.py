@@ -40,7 +40,13 @@ import time
 import numpy as np
 
 from haptic_teleop.files import write_text_atomically
-from haptic_teleop.graph import CLIENT_SETTLE_S, ClientNode, node_preexec, rt_permitted
+from haptic_teleop.graph import (
+    CLIENT_SETTLE_S,
+    SERVO_PRIORITY_ABOVE,
+    ClientNode,
+    node_preexec,
+    rt_permitted,
+)
 from haptic_teleop.ros_util import EXECUTOR_ENV
 
 VENV_BIN = Path(sys.prefix) / 'bin'
@@ -235,8 +241,9 @@ def run_benchmark(args: argparse.Namespace, config: str) -> dict:
     specs = {
         'omni_device': _command('omni_device_node', {'hand': 'novice', 'glyph': args.glyph}),
         'arm_sim': _command('arm_sim_node'),
-        'guidance': _command('guidance_node', {'mode': 'active', 'servo_priority':
-                                               rt_priority + 10 if rt_priority else 0}),
+        'guidance': _command('guidance_node', {
+            'mode': 'active',
+            'servo_priority': rt_priority + SERVO_PRIORITY_ABOVE if rt_priority else 0}),
     }
     if args.learner_params:
         specs['skill_learner'] = _command('skill_learner_node',
@@ -361,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.seconds <= 0.0:
         parser.error('--seconds must be positive')
     configs = list(args.configs)
-    highest = max(CONFIGS[c][1] for c in configs) + 10  # guidance's servo thread
+    highest = max(CONFIGS[c][1] for c in configs) + SERVO_PRIORITY_ABOVE  # the servo thread
     if any(CONFIGS[c][1] for c in configs) and not rt_permitted(highest):
         print('SCHED_FIFO is not permitted for this user (needs CAP_SYS_NICE): skipping '
               + ', '.join(c for c in configs if CONFIGS[c][1]))

@@ -42,6 +42,10 @@ def die_with_parent() -> None:
         pass
 
 
+#: How far a real-time node's servo thread runs above the rest of its process (SCHED_FIFO).
+SERVO_PRIORITY_ABOVE = 10
+
+
 def rt_permitted(priority: int = 1) -> bool:
     """Whether this user may run a process under SCHED_FIFO ``priority``.
 
@@ -107,7 +111,6 @@ class ClientNode:
         self.node = rclpy.create_node(name, context=self.context)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
-        self.wait_set_races = 0
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -125,7 +128,7 @@ class ClientNode:
                 # Another thread destroyed a subscription while this one built its wait set,
                 # between taking its QoS event handler and adding it (rclpy issues 1142 and
                 # 1284, seen on a loaded machine). The next wait set leaves it out.
-                self.wait_set_races += 1
+                continue
 
     @property
     def spinning(self) -> bool:

@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from haptic_teleop.graph import Graph, GraphError, rt_permitted
+from haptic_teleop.graph import SERVO_PRIORITY_ABOVE, Graph, GraphError, rt_permitted
 from lcss_eval import report as rep
 from lcss_eval.metrics import trim_rest
 from lcss_eval.trajectory_io import load_trajectory, save_npz
@@ -57,7 +57,6 @@ NOVICE_DEVICE = {'hand': 'novice', 'seed': NOVICE_SEED, 'writing_surface': True,
 #: scheduling, and the guided hand fell into bursts of oscillation. Lab machines run the
 #: device driver's servo thread real-time; ours gets :data:`SERVO_PRIORITY_ABOVE` more.
 HAPTIC_PRIORITY = 40
-SERVO_PRIORITY_ABOVE = 10
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: Attempts of a skill run that the learner aborts because the arm status went stale.
