@@ -183,6 +183,9 @@ def test_mapper_commands_toward_mapped_target(ros_graph) -> None:
             time.sleep(0.01)
 
     drive(lambda: len(cmds) >= 10, 'commands')
+    # and on, so that the last commands come after the mapper heard /arm/ee_pose too
+    first = len(cmds)
+    drive(lambda: len(cmds) >= first + 20, 'commands with a fresh arm pose')
     v = cmds[-1].twist.linear
     # feed-forward 0.02 in x plus kp * (target - ee) = 10 * (0.01, 0.02, -0.01)
     np.testing.assert_allclose([v.x, v.y, v.z], [0.12, 0.2, -0.1], atol=1e-6)
