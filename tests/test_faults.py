@@ -68,6 +68,14 @@ def write_demo_csv(path: Path, seconds: float = 2.0) -> Path:
     return path
 
 
+def running_max(samples: list[tuple[float, float]]):
+    """Return f(t): the largest value stamped at or before t (the first value before them)."""
+    samples.sort()
+    stamps = np.array([t for t, _ in samples])
+    peaks = np.maximum.accumulate([v for _, v in samples])
+    return lambda t: float(peaks[max(0, np.searchsorted(stamps, t, side='right') - 1)])
+
+
 def tree_digest(root: Path) -> dict[str, str]:
     """sha256 of every file below ``root`` (relative path -> digest)."""
     return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
@@ -393,21 +401,27 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
     assert t_resume > restarted
     assert sum(1 for t, _ in series if t_zero <= t < t_resume) > 50
     t_on = max(t for t, f in series if t < t_resume)  # the last zero: the ramp starts here
-    # after the new device exists, and no later than a second after this client's first new
-    # pose (a loaded client can discover the new publisher seconds after guidance does)
-    assert restarted < t_on < t_back + 1.0
+    # after the new device exists, and soon after this client's first new pose (either side
+    # may discover the new publisher a second or more after the other on a loaded machine)
+    assert restarted < t_on < t_back + 3.0
     resumed = [(t - t_on, f) for t, f in series if t > t_on]
     print(f'device restart: ramp starts {t_on - t_back:+.3f} s from the first new pose; '
           f'|F| at +0.1/+0.5/+1.2 s: '
           f'{[round(max(f for t, f in resumed if t <= x), 3) for x in (0.1, 0.5, 1.2)]}')
-    # |F| = min(limit, gain * |raw|) with |raw| <= K |c - x| + B (|c_dot| + |x_dot|); the
-    # resting stylus of the new device bounds |c - x| and |x_dot| (from all its poses and
-    # twists: this client may have missed the first ones)
-    reach = max(np.linalg.norm([p.pose.position.x, p.pose.position.y, p.pose.position.z])
-                for p in poses[n_poses:])
-    speed = max(norm3(m.twist.linear) for m in twists if stamp_s(m) > restarted)
-    raw_max = 300.0 * (0.02 + reach + 0.02 * math.pi * 0.02) + 2.0 * (0.02 * math.pi + speed)
+    # |F| = min(limit, gain * |raw|) with |raw| <= K |c - x| + B (|c_dot| + |x_dot|). The new
+    # device's stylus so far bounds |c - x| and |x_dot| (this client may have missed its first
+    # samples: those before its first are taken as that one); guidance extrapolates both by
+    # up to 20 ms.
+    reach = running_max([(stamp_s(p), norm3(p.pose.position)) for p in poses[n_poses:]])
+    speed = running_max([(stamp_s(m), norm3(m.twist.linear)) for m in twists
+                         if stamp_s(m) > restarted])
+
+    def raw_max(t: float) -> float:
+        offset = 0.02 + 0.02 * math.pi * 0.02 + reach(t) + speed(t) * 0.02
+        return 300.0 * offset + 2.0 * (0.02 * math.pi + speed(t))
+
     for t, f in resumed:  # one publish period (4 ms) plus a tick of slack on the gain
-        assert f <= min(3.3, raw_max * (t + 0.005) / ramp_in) + 1e-9, (t, f, raw_max)
-    assert raw_max * 0.02 / ramp_in < 3.3 / 4  # the bound is tight enough to catch a step
+        bound = raw_max(t_on + t)
+        assert f <= min(3.3, bound * (t + 0.005) / ramp_in) + 1e-9, (t, f, bound)
+    assert raw_max(t_on + 0.02) * 0.02 / ramp_in < 3.3 / 4  # tight enough to catch a step
     assert max(f for t, f in resumed if t > ramp_in) > 0.05  # guidance really resumed

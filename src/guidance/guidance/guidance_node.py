@@ -62,6 +62,9 @@ _FLOAT_PARAMS = {
 }
 #: Longest time step a late servo tick may advance the ramps and filters by (s).
 _MAX_TICK_GAP_S = 0.005
+#: A device twist goes with a pose stamped at most this far from its own (s); a pose with no
+#: such twist (the first of a restarted device) is taken at rest.
+_TWIST_PAIRING_S = 0.01
 #: Parameters that may change while the node runs (the servo rates may not).
 _LIVE = {'mode', 'passivity', *(set(_FLOAT_PARAMS) - {'servo_rate', 'publish_rate',
                                                     'marker_rate', 'servo_spin'})}
@@ -101,7 +104,7 @@ class GuidanceNode(Node):
         self._last_target: tuple[float, np.ndarray] | None = None
         self._path: deque[Point] = deque(maxlen=PATH_POINTS)
         self._last_warn: dict[str, float] = {}
-        self._twist = np.zeros(3)
+        self._twist: tuple[float, np.ndarray] | None = None  # (stamp, velocity)
         self._rejected_forces = 0
 
         qos = ros_util.STREAM_QOS
@@ -195,14 +198,17 @@ class GuidanceNode(Node):
         v = msg.twist.linear
         vel = np.array([v.x, v.y, v.z])
         if np.all(np.isfinite(vel)):
-            self._twist = vel
+            self._twist = (_stamp_s(msg.header.stamp), vel)
         else:
             self._warn('twist', 'dropping /omni/twist with NaN or inf')
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
-        if not self.renderer.update_device(_stamp_s(msg.header.stamp),
-                                           np.array([p.x, p.y, p.z]), self._twist):
+        t = _stamp_s(msg.header.stamp)
+        vel = np.zeros(3)
+        if self._twist is not None and abs(self._twist[0] - t) <= _TWIST_PAIRING_S:
+            vel = self._twist[1]
+        if not self.renderer.update_device(t, np.array([p.x, p.y, p.z]), vel):
             self._warn('pose', 'dropping /omni/pose with NaN or inf')
 
     # servo -----------------------------------------------------------------------------
