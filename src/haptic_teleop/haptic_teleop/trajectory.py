@@ -14,6 +14,23 @@ from haptic_teleop.files import write_atomically
 REST_SPEED = 0.005
 #: Standard deviation (s) of the Gaussian low-pass used before measuring the rest speed.
 REST_SMOOTH_S = 0.04
+#: A rest lasts at least this long (s): a pen turning round (an overshoot) is slow only briefly.
+REST_HOLD_S = 0.1
+
+
+def _lasting(still: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
+    """``still`` with the runs shorter than ``hold_s`` seconds cleared, except at either end.
+
+    A run that reaches the first or the last sample is kept whatever its length: the
+    recording, not the pen, ended it.
+    """
+    out = still.copy()
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(np.int8), [0]])))
+    for begin, end in zip(edges[::2], edges[1::2]):  # still[begin:end] is one run
+        at_end = begin == 0 or end == len(still)
+        if not at_end and t[end - 1] - t[begin] < hold_s:
+            out[begin:end] = False
+    return out
 
 
 def smoothed_speed(t: np.ndarray, pos: np.ndarray, smooth_s: float = REST_SMOOTH_S) -> np.ndarray:
@@ -98,16 +115,19 @@ class Trajectory:
         return Trajectory(self.t - self.t[0], self.pos, self.vel, self.pen)
 
     def trim_rest(
-        self, rest_speed: float = REST_SPEED, smooth_s: float = REST_SMOOTH_S
+        self, rest_speed: float = REST_SPEED, smooth_s: float = REST_SMOOTH_S,
+        hold_s: float = REST_HOLD_S,
     ) -> Trajectory:
         """Return the moving part: the still head and tail dropped (the rest rule).
 
         Speed is taken from positions low-pass filtered with a Gaussian of ``smooth_s``
         seconds, so tremor at rest does not count as motion. The motion is found where the
         speed first and last exceeds a tenth of its peak (so a small settling blip before a
-        hover is not mistaken for the start) and is extended outward to where the speed drops
-        to ``rest_speed``; one resting sample is kept at each end. A trajectory that never
-        exceeds ``rest_speed`` keeps its first sample only.
+        hover is not mistaken for the start) and is extended outward to the rests: speed at
+        most ``rest_speed`` for ``hold_s`` seconds or up to the trajectory's end (so the turn
+        of an overshoot, where the pen is slow for a moment, is not taken for its rest). One
+        resting sample is kept at each end. A trajectory that never exceeds ``rest_speed``
+        keeps its first sample only.
         """
         if len(self) < 3:
             return self
@@ -115,11 +135,11 @@ class Trajectory:
         if speed.max() <= rest_speed:
             return self[0:1]
         fast = np.flatnonzero(speed > max(rest_speed, 0.1 * speed.max()))
-        still = np.flatnonzero(speed <= rest_speed)
-        before = still[still < fast[0]]
-        after = still[still > fast[-1]]
-        first = before[-1] if before.size else 0
-        last = after[0] if after.size else len(self) - 1
+        resting = _lasting(speed <= rest_speed, self.t, hold_s)
+        tail = np.flatnonzero(resting[fast[-1]:])
+        head = np.flatnonzero(resting[fast[0]::-1])
+        first = fast[0] - head[0] if head.size else 0
+        last = fast[-1] + tail[0] if tail.size else len(self) - 1
         return self[first: last + 1]
 
     def __getitem__(self, index: slice) -> Trajectory:

@@ -56,3 +56,19 @@ def test_trim_rest_drops_still_head_and_tail_but_not_tremor_at_rest() -> None:
     assert moving.t[-1] == pytest.approx(2.0, abs=0.08)
     still = Trajectory(t, np.column_stack([tremor, tremor, tremor]))
     assert len(still.trim_rest()) == 1
+
+
+def test_trim_rest_keeps_the_settling_after_an_overshoot() -> None:
+    # A 300 mm/s stroke, then a pen lift that overshoots by 1.5 mm and settles back in 0.15 s
+    # (below a tenth of the stroke's speed), then rest: the pen is slow at the overshoot's top
+    # for about 20 ms only, and the tail is where it comes to rest.
+    t = np.arange(0.0, 2.0, 0.01)
+    x = 0.06 * np.clip(t / 0.2, 0.0, 1.0)
+    lift = 0.013 * np.clip((t - 0.3) / 0.06, 0.0, 1.0)
+    settle = 0.0015 * np.sin(np.pi * np.clip((t - 0.36) / 0.15, 0.0, 1.0))
+    traj = Trajectory(t, np.column_stack([x, 0 * t, lift + settle]))
+    moving = traj.trim_rest()
+    assert moving.pos[-1, 2] == pytest.approx(0.013, abs=2e-4)
+    assert 0.5 <= moving.t[-1] <= 0.6
+    # a rest of any length (the old rule) stopped at the overshoot's top
+    assert traj.trim_rest(hold_s=0.0).pos[-1, 2] > 0.0144
