@@ -224,11 +224,11 @@ class GuidanceNode(Node):
 
     def _publish_force(self, force: np.ndarray, computed_at: float | None = None) -> None:
         """Publish ``force``, stamped when it was computed (``computed_at``, time.time())."""
-        stamp = self.get_clock().now()
+        stamp_ns = self.get_clock().now().nanoseconds
         if computed_at is not None:  # a thread preempted before it stamps must not date it later
-            stamp -= Duration(seconds=max(0.0, time.time() - computed_at))
+            stamp_ns -= round(max(0.0, time.time() - computed_at) * 1e9)
         msg = WrenchStamped()
-        msg.header.stamp = stamp.to_msg()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
         msg.header.frame_id = 'omni'
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(f) for f in force)
         self.force_pub.publish(msg)
