@@ -16,6 +16,11 @@ wherever the arm is, and an even thinning leaves that region about two augmented
 few mm high). With ``epsilon`` they bound the number of support vectors and so the size.
 The search runs on ``search_samples`` of them with the looser stopping tolerance
 ``search_tol`` (LIBSVM -e), the final models with LIBSVM's default 1e-3.
+After the search each axis's tube is widened where the data allow it: at the axis's best C and
+gamma, the widest ``epsilon x m`` (m in ``widen``, tried in order) whose CV MSE stays within
+``widen_tolerance`` of the base tube's is kept. Fewer rows fall outside a wider tube, so the
+model has fewer support vectors; where the demos disagree anyway (the two 'b' demos) that
+costs no accuracy, where it would (the 'ML'), the tube stays narrow.
 Model files are LIBSVM's own format, support-vector values rounded to ``sv_decimals``
 decimal places (for a unit-weight feature) and coefficients to ``coef_digits`` significant
 digits (:func:`compact_model_file`). Per-tick prediction evaluates the kernel expansion in
@@ -167,11 +172,14 @@ class SVRSkill(SkillEstimator):
         self, kernel: str = 'rbf', search: str = 'fast', folds: int = 5, epsilon: float = 0.065,
         path_stride: int = 6, aug_samples: int = 100, start_samples: int = 6,
         start_s: float = 0.15, search_samples: int = 300,
-        search_tol: float = 0.01, refine_top: int = 2, sv_decimals: int = 6,
-        coef_digits: int = 8, n_jobs: int = 2, **common: Any,
+        search_tol: float = 0.01, refine_top: int = 2,
+        widen: Sequence[float] = (1.25, 1.5, 1.75, 2.0), widen_tolerance: float = 0.1,
+        sv_decimals: int = 6, coef_digits: int = 8, n_jobs: int = 2, **common: Any,
     ) -> None:
         """Search, sample and storage settings; ``common`` goes to :class:`SkillEstimator`."""
         super().__init__(**common)
+        self.widen = tuple(float(m) for m in widen)
+        self.widen_tolerance = widen_tolerance
         self.sv_decimals = sv_decimals
         self.coef_digits = coef_digits
         self.kernel = kernel
@@ -206,6 +214,10 @@ class SVRSkill(SkillEstimator):
         self._report('svr_search', len(cache) / self._grid_size(Y.shape[1]),
                      evaluated=len(cache))
 
+    def _folds(self, n: int) -> np.ndarray:
+        """Cross-validation fold of each of ``n`` rows (drawn from the seed)."""
+        return np.random.default_rng(self.seed).permutation(np.arange(n) % self.folds)
+
     def _grid_size(self, n_axes: int) -> int:
         return n_axes * EXPONENTS.size * (EXPONENTS.size if self.kernel == 'rbf' else 1)
 
@@ -219,8 +231,7 @@ class SVRSkill(SkillEstimator):
             raise ValueError(f'unknown kernel {self.kernel!r}; use one of {sorted(KERNELS)}')
         if self.search not in ('fast', 'exhaustive'):
             raise ValueError(f'unknown search {self.search!r}; use fast or exhaustive')
-        rng = np.random.default_rng(self.seed)
-        folds = rng.permutation(np.arange(Xs.shape[0]) % self.folds)
+        folds = self._folds(Xs.shape[0])
         gammas = EXPONENTS if self.kernel == 'rbf' else np.array([0])
         axes = range(Ys.shape[1])
         cache: dict = {}
@@ -243,6 +254,32 @@ class SVRSkill(SkillEstimator):
             fine = sorted(fine)
             self._evaluate(Xs, Ys, folds, fine, cache)
         return [self._best(cache, a) for a in axes], len(cache)
+
+    def widened_epsilons(self, Xs: np.ndarray, Ys: np.ndarray, best: list[tuple]
+                         ) -> list[float]:
+        """Per axis, the widest tube within ``widen_tolerance`` of the base tube's CV MSE.
+
+        ``best`` holds each axis's (c_exp, g_exp, cv_mse) from :meth:`search_grid` on the same
+        rows (and so the same folds); the multipliers of ``widen`` are tried in order, and the
+        first that costs more than the tolerance ends the widening.
+        """
+        folds = self._folds(Xs.shape[0])
+        tasks = [(a, m) for a in range(len(best)) for m in self.widen]
+        mses = Parallel(n_jobs=self.n_jobs)(
+            delayed(cv_row)(Xs, Ys[:, a], folds, self.kernel, best[a][1], [best[a][0]],
+                            self.epsilon * m, self.search_tol)
+            for a, m in tasks
+        )
+        cv = {task: mse[0] for task, mse in zip(tasks, mses)}
+        epsilons = []
+        for a, (_, _, base) in enumerate(best):
+            epsilon = self.epsilon
+            for m in self.widen:
+                if cv[(a, m)] > (1.0 + self.widen_tolerance) * base:
+                    break
+                epsilon = self.epsilon * m
+            epsilons.append(epsilon)
+        return epsilons
 
     # fit / predict -----------------------------------------------------------------
     @staticmethod
@@ -280,13 +317,14 @@ class SVRSkill(SkillEstimator):
         Xs, Ys = Xs[rows], Ys[rows]
         search = self._subsample(Xs.shape[0], self.search_samples)
         best, evaluated = self.search_grid(Xs[search], Ys[search])
+        epsilons = self.widened_epsilons(Xs[search], Ys[search], best)
         self.best_ = [{'axis': AXES[a], 'log2_C': c, 'log2_gamma': g, 'C': 2.0 ** c,
-                       'gamma': 2.0 ** g if self.kernel == 'rbf' else None, 'cv_mse': m}
-                      for a, (c, g, m) in enumerate(best)]
+                       'gamma': 2.0 ** g if self.kernel == 'rbf' else None, 'cv_mse': m,
+                       'epsilon': e}
+                      for a, ((c, g, m), e) in enumerate(zip(best, epsilons))]
         self.evaluated_ = evaluated
-        self.models_ = [svm_train(_problem(Xs, Ys[:, a]), _options(self.kernel, c, g,
-                                                                    self.epsilon))
-                        for a, (c, g, _) in enumerate(best)]
+        self.models_ = [svm_train(_problem(Xs, Ys[:, a]), _options(self.kernel, c, g, e))
+                        for a, ((c, g, _), e) in enumerate(zip(best, epsilons))]
         self._extract()
 
     def _extract(self) -> None:

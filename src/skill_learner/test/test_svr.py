@@ -56,6 +56,22 @@ def test_fast_search_within_5_percent_of_exhaustive():
         assert mse_full <= mse_fast <= 1.05 * mse_full
 
 
+def test_the_tube_widens_where_the_data_disagree_and_stays_narrow_where_they_do_not():
+    # Two "demos" of one smooth field: on axis 0 they disagree by +-0.15 at the same inputs
+    # (a wider tube costs nothing there), on axis 1 they agree (a wider tube loses accuracy).
+    rng = np.random.default_rng(5)
+    X = np.tile(rng.uniform(-1, 1, (120, 3)), (2, 1))
+    field = np.sin(2.0 * X[:, 0]) * np.cos(1.5 * X[:, 1])
+    disagree = np.where(np.arange(240) < 120, 0.15, -0.15)
+    Y = np.column_stack([field + disagree, field])
+    model = SVRSkill(folds=3, epsilon=0.05, n_jobs=2)
+    best, _ = model.search_grid(X, Y)
+    widened = model.widened_epsilons(X, Y, best)
+    assert widened == pytest.approx([0.05 * 2.0, 0.05])
+    fixed = SVRSkill(folds=3, epsilon=0.05, widen=(), n_jobs=2)
+    assert fixed.widened_epsilons(X, Y, best) == [0.05, 0.05]
+
+
 def test_bad_search_settings_raise():
     X, y = np.zeros((10, 2)), np.zeros((10, 1))
     with pytest.raises(ValueError, match='kernel'):
