@@ -27,6 +27,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from guidance.device_input import PoseTwistPairing
 from guidance.renderer import MODES, ForceRenderer, RendererConfig
 from guidance.servo import RateDivider, ServoLoop
 from haptic_teleop import ros_util
@@ -62,9 +63,6 @@ _FLOAT_PARAMS = {
 }
 #: Longest time step a late servo tick may advance the ramps and filters by (s).
 _MAX_TICK_GAP_S = 0.005
-#: A device twist goes with a pose stamped at most this far from its own (s); a pose with no
-#: such twist (the first of a restarted device) is taken at rest.
-_TWIST_PAIRING_S = 0.01
 #: Parameters that may change while the node runs (the servo rates may not).
 _LIVE = {'mode', 'passivity', *(set(_FLOAT_PARAMS) - {'servo_rate', 'publish_rate',
                                                     'marker_rate', 'servo_spin'})}
@@ -73,6 +71,10 @@ _LIVE = {'mode', 'passivity', *(set(_FLOAT_PARAMS) - {'servo_rate', 'publish_rat
 
 def _stamp_s(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * 10**9 + stamp.nanosec
 
 
 class GuidanceNode(Node):
@@ -104,7 +106,8 @@ class GuidanceNode(Node):
         self._last_target: tuple[float, np.ndarray] | None = None
         self._path: deque[Point] = deque(maxlen=PATH_POINTS)
         self._last_warn: dict[str, float] = {}
-        self._twist: tuple[float, np.ndarray] | None = None  # (stamp, velocity)
+        self._twists = PoseTwistPairing()
+        self._pose: tuple[float, np.ndarray] | None = None  # the latest accepted device pose
         self._rejected_forces = 0
 
         qos = ros_util.STREAM_QOS
@@ -197,18 +200,19 @@ class GuidanceNode(Node):
     def _on_twist(self, msg: TwistStamped) -> None:
         v = msg.twist.linear
         vel = np.array([v.x, v.y, v.z])
-        if np.all(np.isfinite(vel)):
-            self._twist = (_stamp_s(msg.header.stamp), vel)
-        else:
+        if not np.all(np.isfinite(vel)):
             self._warn('twist', 'dropping /omni/twist with NaN or inf')
+        elif self._twists.on_twist(_stamp_ns(msg.header.stamp), vel) and self._pose:
+            self.renderer.update_device(*self._pose, vel)  # the pose's own twist came after it
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
-        t = _stamp_s(msg.header.stamp)
-        vel = np.zeros(3)
-        if self._twist is not None and abs(self._twist[0] - t) <= _TWIST_PAIRING_S:
-            vel = self._twist[1]
-        if not self.renderer.update_device(t, np.array([p.x, p.y, p.z]), vel):
+        stamp_ns = _stamp_ns(msg.header.stamp)
+        t, pos = stamp_ns * 1e-9, np.array([p.x, p.y, p.z])
+        if self.renderer.update_device(t, pos, self._twists.on_pose(stamp_ns)):
+            self._pose = (t, pos)
+        else:
+            self._pose = None
             self._warn('pose', 'dropping /omni/pose with NaN or inf')
 
     # servo -----------------------------------------------------------------------------
