@@ -19,7 +19,7 @@ REST_HOLD_S = 0.1
 
 
 def _lasting(still: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
-    """``still`` with the runs shorter than ``hold_s`` seconds cleared, except at either end.
+    """``still`` with the runs spanning less than ``hold_s`` seconds cleared, except at the ends.
 
     A run that reaches the first or the last sample is kept whatever its length: the
     recording, not the pen, ended it.
@@ -28,7 +28,8 @@ def _lasting(still: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
     edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(np.int8), [0]])))
     for begin, end in zip(edges[::2], edges[1::2]):  # still[begin:end] is one run
         at_end = begin == 0 or end == len(still)
-        if not at_end and t[end - 1] - t[begin] < hold_s:
+        # its first to last sample; 1e-9 s of slack so that 11 samples at 100 Hz make 0.1 s
+        if not at_end and t[end - 1] - t[begin] < hold_s - 1e-9:
             out[begin:end] = False
     return out
 

@@ -72,3 +72,21 @@ def test_trim_rest_keeps_the_settling_after_an_overshoot() -> None:
     assert 0.5 <= moving.t[-1] <= 0.6
     # a rest of any length (the old rule) stopped at the overshoot's top
     assert traj.trim_rest(hold_s=0.0).pos[-1, 2] > 0.0144
+
+
+def test_trim_rest_holds_runs_at_the_ends_and_skips_short_pauses_at_the_head() -> None:
+    # rest, a slow 2 mm approach (13 mm/s, under a tenth of the stroke's speed), a 90 ms
+    # pause, a 30 mm stroke in 0.15 s, rest
+    t = np.arange(0.0, 2.0, 0.01)
+    approach = 0.002 * 0.5 * (1 - np.cos(np.pi * np.clip((t - 0.2) / 0.2, 0.0, 1.0)))
+    stroke = 0.03 * 0.5 * (1 - np.cos(np.pi * np.clip((t - 0.49) / 0.15, 0.0, 1.0)))
+    traj = Trajectory(t, np.column_stack([approach + stroke, 0 * t, 0 * t]))
+    # the pause is no rest: the head is the rest before the approach (the old rule: the pause)
+    assert traj.trim_rest().t[0] == pytest.approx(0.21, abs=0.03)
+    assert traj.trim_rest(hold_s=0.0).t[0] > 0.35
+    # a still run at the recording's end is a rest whatever its length (here 40 ms)
+    assert traj.trim_rest().t[-1] == pytest.approx(0.71, abs=0.02)
+    assert traj[0:75].trim_rest().t[-1] == pytest.approx(0.71, abs=0.02)
+    # a motion whose only pauses are short keeps everything
+    wave = Trajectory(t, np.column_stack([0.01 * np.sin(2 * np.pi * 2 * t), 0 * t, 0 * t]))
+    assert len(wave.trim_rest()) == len(wave)

@@ -111,9 +111,9 @@ def resample(
 def trim_rest(t: np.ndarray, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drop the resting head and tail with the project's rest rule (see Trajectory.trim_rest).
 
-    Rest is a speed below 5 mm/s after a 40 ms Gaussian low-pass, so a pen hovering with
-    tremor before or after writing is not part of the writing; one resting sample is kept at
-    each end.
+    Rest is a speed below 5 mm/s after a 40 ms Gaussian low-pass for at least 0.1 s, so a pen
+    hovering with tremor before or after writing is not part of the writing, and the turn of
+    an overshoot is; one resting sample is kept at each end.
     """
     t, xyz = as_txyz((t, xyz))
     moving = Trajectory(t, xyz).trim_rest()
