@@ -17,8 +17,9 @@ few mm high). With ``epsilon`` they bound the number of support vectors and so t
 The search runs on ``search_samples`` of them with the looser stopping tolerance
 ``search_tol`` (LIBSVM -e), the final models with LIBSVM's default 1e-3.
 After the search each axis's tube is widened where the data allow it: at the axis's best C and
-gamma, the widest ``epsilon x m`` (m in ``widen``, tried in order) whose CV MSE stays within
-``widen_tolerance`` of the base tube's is kept. Fewer rows fall outside a wider tube, so the
+gamma, the multipliers of ``widen`` (increasing) are tried in order and ``epsilon x m`` is kept
+for the last ``m`` before the first whose CV MSE exceeds the base tube's by more than
+``widen_tolerance``. Fewer rows fall outside a wider tube, so the
 model has fewer support vectors; where the demos disagree anyway (the two 'b' demos) that
 costs no accuracy, where it would (the 'ML'), the tube stays narrow.
 Model files are LIBSVM's own format, support-vector values rounded to ``sv_decimals``
@@ -256,13 +257,19 @@ class SVRSkill(SkillEstimator):
         return [self._best(cache, a) for a in axes], len(cache)
 
     def widened_epsilons(self, Xs: np.ndarray, Ys: np.ndarray, best: list[tuple]
-                         ) -> list[float]:
-        """Per axis, the widest tube within ``widen_tolerance`` of the base tube's CV MSE.
+                         ) -> list[tuple[float, float]]:
+        """Per axis, the widened tube and its CV MSE: (epsilon, cv_mse).
 
         ``best`` holds each axis's (c_exp, g_exp, cv_mse) from :meth:`search_grid` on the same
         rows (and so the same folds); the multipliers of ``widen`` are tried in order, and the
-        first that costs more than the tolerance ends the widening.
+        first that costs more than ``widen_tolerance`` of the base tube's CV MSE ends the
+        widening.
         """
+        widen = np.asarray(self.widen, dtype=float)
+        if np.any(widen <= 1.0) or np.any(np.diff(widen) <= 0.0):
+            raise ValueError(f'widen must be increasing multipliers above 1, got {self.widen}')
+        if not self.widen_tolerance >= 0.0:
+            raise ValueError(f'widen_tolerance must be >= 0, got {self.widen_tolerance}')
         folds = self._folds(Xs.shape[0])
         tasks = [(a, m) for a in range(len(best)) for m in self.widen]
         mses = Parallel(n_jobs=self.n_jobs)(
@@ -271,15 +278,15 @@ class SVRSkill(SkillEstimator):
             for a, m in tasks
         )
         cv = {task: mse[0] for task, mse in zip(tasks, mses)}
-        epsilons = []
+        chosen = []
         for a, (_, _, base) in enumerate(best):
-            epsilon = self.epsilon
+            epsilon, mse = self.epsilon, base
             for m in self.widen:
                 if cv[(a, m)] > (1.0 + self.widen_tolerance) * base:
                     break
-                epsilon = self.epsilon * m
-            epsilons.append(epsilon)
-        return epsilons
+                epsilon, mse = self.epsilon * m, cv[(a, m)]
+            chosen.append((epsilon, mse))
+        return chosen
 
     # fit / predict -----------------------------------------------------------------
     @staticmethod
@@ -317,14 +324,14 @@ class SVRSkill(SkillEstimator):
         Xs, Ys = Xs[rows], Ys[rows]
         search = self._subsample(Xs.shape[0], self.search_samples)
         best, evaluated = self.search_grid(Xs[search], Ys[search])
-        epsilons = self.widened_epsilons(Xs[search], Ys[search], best)
+        tubes = self.widened_epsilons(Xs[search], Ys[search], best)
         self.best_ = [{'axis': AXES[a], 'log2_C': c, 'log2_gamma': g, 'C': 2.0 ** c,
-                       'gamma': 2.0 ** g if self.kernel == 'rbf' else None, 'cv_mse': m,
-                       'epsilon': e}
-                      for a, ((c, g, m), e) in enumerate(zip(best, epsilons))]
+                       'gamma': 2.0 ** g if self.kernel == 'rbf' else None, 'epsilon': e,
+                       'cv_mse': m, 'cv_mse_base_tube': base}
+                      for a, ((c, g, base), (e, m)) in enumerate(zip(best, tubes))]
         self.evaluated_ = evaluated
         self.models_ = [svm_train(_problem(Xs, Ys[:, a]), _options(self.kernel, c, g, e))
-                        for a, ((c, g, _), e) in enumerate(zip(best, epsilons))]
+                        for a, ((c, g, _), (e, _)) in enumerate(zip(best, tubes))]
         self._extract()
 
     def _extract(self) -> None:
@@ -384,6 +391,8 @@ class SVRSkill(SkillEstimator):
         return names
 
     def _load_model(self, directory: Path, meta: dict) -> None:
+        if 'widen' not in meta['params']:  # written before the tubes widened
+            self.widen = ()
         self.models_ = []
         for name in meta['files']:
             path = directory / name

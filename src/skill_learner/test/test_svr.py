@@ -1,5 +1,6 @@
 """SVRSkill: numpy kernel expansion equals LIBSVM, fast search close to exhaustive, files."""
 
+import json
 from types import SimpleNamespace
 
 from libsvm.svmutil import svm_load_model
@@ -66,10 +67,14 @@ def test_the_tube_widens_where_the_data_disagree_and_stays_narrow_where_they_do_
     Y = np.column_stack([field + disagree, field])
     model = SVRSkill(folds=3, epsilon=0.05, n_jobs=2)
     best, _ = model.search_grid(X, Y)
-    widened = model.widened_epsilons(X, Y, best)
-    assert widened == pytest.approx([0.05 * 2.0, 0.05])
+    (wide, wide_mse), (narrow, narrow_mse) = model.widened_epsilons(X, Y, best)
+    assert (wide, narrow) == pytest.approx((0.05 * 2.0, 0.05))
+    assert wide_mse <= 1.1 * best[0][2] and narrow_mse == best[1][2]
     fixed = SVRSkill(folds=3, epsilon=0.05, widen=(), n_jobs=2)
-    assert fixed.widened_epsilons(X, Y, best) == [0.05, 0.05]
+    assert fixed.widened_epsilons(X, Y, best) == [(0.05, best[0][2]), (0.05, best[1][2])]
+    for bad in ({'widen': (0.8,)}, {'widen': (1.5, 1.25)}, {'widen_tolerance': -0.1}):
+        with pytest.raises(ValueError, match='widen'):
+            SVRSkill(folds=3, n_jobs=1, **bad).widened_epsilons(X, Y, best)
 
 
 def test_bad_search_settings_raise():
@@ -78,6 +83,15 @@ def test_bad_search_settings_raise():
         SVRSkill(kernel='poly').search_grid(X, y)
     with pytest.raises(ValueError, match='search'):
         SVRSkill(search='random').search_grid(X, y)
+
+
+def test_a_model_saved_before_the_tube_widening_loads_as_a_fixed_tube(tmp_path, fitted):
+    fitted.save(tmp_path)
+    meta = json.loads((tmp_path / 'metadata.json').read_text())
+    assert SVRSkill.load(tmp_path).widen == tuple(meta['params']['widen'])
+    del meta['params']['widen']
+    (tmp_path / 'metadata.json').write_text(json.dumps(meta))
+    assert SVRSkill.load(tmp_path).widen == ()
 
 
 def test_compact_files_are_smaller_and_predict_the_same(tmp_path, demo_3):
