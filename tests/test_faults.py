@@ -15,6 +15,7 @@ The skill is a small NN trained once per session on a 2 s demo written with demo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import hashlib
 import json
 import math
@@ -68,11 +69,12 @@ def write_demo_csv(path: Path, seconds: float = 2.0) -> Path:
     return path
 
 
-def running_max(samples: list[tuple[float, float]]):
+def running_max(samples: list[tuple[float, float]]) -> Callable[[float], float]:
     """Return f(t): the largest value stamped at or before t (the first value before them)."""
-    samples.sort()
-    stamps = np.array([t for t, _ in samples])
-    peaks = np.maximum.accumulate([v for _, v in samples])
+    assert samples, 'no samples'
+    ordered = sorted(samples)
+    stamps = np.array([t for t, _ in ordered])
+    peaks = np.maximum.accumulate([v for _, v in ordered])
     return lambda t: float(peaks[max(0, np.searchsorted(stamps, t, side='right') - 1)])
 
 

@@ -21,7 +21,7 @@ from skill_learner.svr import SVRSkill
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 BAG = BAGS / 'expert_3_1'
-#: Measured LCSS (5 %) from the expert start: SVR 0.90, NN 0.91; floors leave a margin.
+#: Measured LCSS (5 %) from the expert start: SVR 0.89, NN 0.92; floors leave a margin.
 FLOORS = {'svr': 0.85, 'nn': 0.85}
 
 
@@ -87,8 +87,8 @@ def test_lead_compensation_keeps_the_svr_skill_stable_under_actuation_delay(demo
     raw = score(expert, delayed_rollout(policy, model.start_, 2, False))['lcss_5']
     # measured with two periods (20 ms) of delay: 0.893 compensated, as without delay, and
     # 0.055 uncompensated (how well the skill itself writes is the test above's business)
-    assert compensated >= undelayed - 0.02 >= FLOORS['svr'] - 0.02
-    assert compensated > raw + 0.2
+    assert compensated >= undelayed - 0.02, (compensated, undelayed)
+    assert compensated > raw + 0.2, (compensated, raw)
 
 
 def test_svr_b_comes_down_to_the_paper_from_starts_above_it():
