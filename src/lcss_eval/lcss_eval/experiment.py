@@ -73,8 +73,9 @@ NOTES = [
 ]
 NODES = ['arm_sim_node', 'workspace_mapper_node', 'bag_recorder_node', 'bag_player_node',
          'skill_learner_node', 'lcss_evaluator_node', 'omni_device_node', 'guidance_node']
-#: Positioning the arm at a start point before a replay or a skill: gain (1/s), speed cap.
-MOVE_GAIN, MOVE_SPEED, MOVE_TOL = 4.0, 0.08, 0.001
+#: Positioning the arm at a start point before a replay or a skill: gain (1/s), speed cap
+#: (m/s) and tolerance (m; at 1 mm the replays of one demo began up to 0.8 mm apart).
+MOVE_GAIN, MOVE_SPEED, MOVE_TOL = 4.0, 0.08, 0.0002
 
 
 class StageError(RuntimeError):
