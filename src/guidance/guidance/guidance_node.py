@@ -69,12 +69,12 @@ _LIVE = {'mode', 'passivity', *(set(_FLOAT_PARAMS) - {'servo_rate', 'publish_rat
 # servo_priority, workspace_config and config_root are start-up only as well.
 
 
-def _stamp_s(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def _stamp_ns(stamp) -> int:
     return stamp.sec * 10**9 + stamp.nanosec
+
+
+def _stamp_s(stamp) -> float:
+    return _stamp_ns(stamp) * 1e-9
 
 
 class GuidanceNode(Node):
@@ -107,7 +107,6 @@ class GuidanceNode(Node):
         self._path: deque[Point] = deque(maxlen=PATH_POINTS)
         self._last_warn: dict[str, float] = {}
         self._twists = PoseTwistPairing()
-        self._pose: tuple[float, np.ndarray] | None = None  # the latest accepted device pose
         self._rejected_forces = 0
 
         qos = ros_util.STREAM_QOS
@@ -202,17 +201,15 @@ class GuidanceNode(Node):
         vel = np.array([v.x, v.y, v.z])
         if not np.all(np.isfinite(vel)):
             self._warn('twist', 'dropping /omni/twist with NaN or inf')
-        elif self._twists.on_twist(_stamp_ns(msg.header.stamp), vel) and self._pose:
-            self.renderer.update_device(*self._pose, vel)  # the pose's own twist came after it
+        elif self._twists.on_twist(_stamp_ns(msg.header.stamp), vel):
+            # the pose's own twist came after it
+            self.renderer.refine_device_velocity(_stamp_s(msg.header.stamp), vel)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
-        stamp_ns = _stamp_ns(msg.header.stamp)
-        t, pos = stamp_ns * 1e-9, np.array([p.x, p.y, p.z])
-        if self.renderer.update_device(t, pos, self._twists.on_pose(stamp_ns)):
-            self._pose = (t, pos)
-        else:
-            self._pose = None
+        vel = self._twists.on_pose(_stamp_ns(msg.header.stamp))
+        if not self.renderer.update_device(_stamp_s(msg.header.stamp),
+                                           np.array([p.x, p.y, p.z]), vel):
             self._warn('pose', 'dropping /omni/pose with NaN or inf')
 
     # servo -----------------------------------------------------------------------------

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from guidance.device_input import PoseTwistPairing
+from guidance.renderer import ForceRenderer, RendererConfig
 
 MS = 1_000_000  # ns
 
@@ -43,3 +44,14 @@ def test_a_twist_from_elsewhere_in_the_stream_is_not_paired():
 def test_bad_gap_raises():
     with pytest.raises(ValueError, match='max_gap_s'):
         PoseTwistPairing(max_gap_s=0.0)
+
+
+def test_the_renderer_refines_only_the_sample_the_twist_belongs_to():
+    renderer = ForceRenderer(RendererConfig(mode='passive'))
+    renderer.update_device(1.0, np.zeros(3), np.zeros(3))
+    assert not renderer.refine_device_velocity(0.99, np.ones(3))  # an older sample's twist
+    assert not renderer.refine_device_velocity(1.0, np.full(3, 1e6))  # implausible
+    assert renderer.rejected_inputs == 1
+    assert renderer.refine_device_velocity(1.0, np.array([0.1, 0.0, 0.0]))
+    renderer.tick(1.01, 0.001)  # the position is extrapolated with the refined velocity
+    np.testing.assert_allclose(renderer.position, [0.001, 0.0, 0.0])
