@@ -8,8 +8,8 @@ learner streams them) and with the stylus state every tick; the trial lasts as l
 target. Unguided, the novice writes its own template alone.
 
 Learning over trials (:func:`training_session`): after each guided trial the novice's template
-moves toward what it felt, ``template <- template + alpha (felt - template)`` on normalised
-time (the template's duration moves the same way), and the next trial starts from it.
+moves toward what it felt (:func:`haptic_teleop.hands.adapt_template`), and the next trial
+starts from it.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from guidance.renderer import ForceRenderer, RendererConfig
-from haptic_teleop.hands import ImpedanceHand, NoviceHand
+from haptic_teleop.hands import ImpedanceHand, NoviceHand, adapt_template
 from haptic_teleop.handwriting import PEN_DOWN_Z
 from haptic_teleop.stylus import StylusSim
 from haptic_teleop.trajectory import Trajectory
@@ -95,28 +95,6 @@ def novice_trial(text: str, seed: int = 0, target: Trajectory | None = None,
                  config: RendererConfig = TRIAL_CONFIG) -> Trajectory:
     """Simulate the novice writing ``text`` (guided along ``target`` if given); the stylus path."""
     return run_trial(NoviceHand(text, seed), target, config).trajectory
-
-
-def adapt_template(template: Trajectory, felt: Trajectory, alpha: float) -> Trajectory:
-    """Move ``template`` toward ``felt`` by ``alpha`` in shape and duration (normalised time)."""
-    if not 0.0 <= alpha <= 1.0:
-        raise ValueError(f'alpha must be in [0, 1], got {alpha}')
-    template = template.shifted_to_zero()
-    felt = felt.shifted_to_zero()
-    duration = template.duration + alpha * (felt.duration - template.duration)
-    rate = (len(template) - 1) / max(template.duration, 1e-9)
-    count = max(2, int(round(duration * rate)) + 1)
-    tau = np.linspace(0.0, 1.0, count)
-    own = _at_phase(template, tau)
-    other = _at_phase(felt, tau)
-    pos = own + alpha * (other - own)
-    t = tau * duration
-    return Trajectory(t, pos, np.gradient(pos, t, axis=0), pos[:, 2] <= PEN_DOWN_Z)
-
-
-def _at_phase(traj: Trajectory, tau: np.ndarray) -> np.ndarray:
-    phase = (traj.t - traj.t[0]) / max(traj.duration, 1e-9)
-    return np.column_stack([np.interp(tau, phase, traj.pos[:, a]) for a in range(3)])
 
 
 def training_session(text: str, target: Trajectory, trials: int = 5, alpha: float = 0.5,

@@ -13,4 +13,5 @@ omni_device:
     force_limit: 3.3        # N
     start_at_glyph: true
     writing_surface: false  # virtual paper: the stylus stays at or above z = 0
+    learning_rate: 0.0      # novice: plan moves this fraction toward a guided trial's path
     relay_topic: /phantom/pose

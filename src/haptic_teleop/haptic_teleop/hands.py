@@ -4,13 +4,16 @@ A hand tracks its internal plan (a template trajectory) with a spring-damper imp
 knowing the device's feel, a feed-forward force. The expert is stiff and knows the device well,
 so the stylus reproduces the expert's plan; the novice's plan is distorted and its grip is
 compliant, so guidance forces on the device visibly change its path.
+
+Motor learning (:func:`adapt_template`): after a trial the novice's plan moves toward what it
+felt, ``plan <- plan + alpha (felt - plan)`` on normalised time, its duration the same way.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from haptic_teleop.handwriting import expert_trajectory, novice_template
+from haptic_teleop.handwriting import PEN_DOWN_Z, expert_trajectory, novice_template
 from haptic_teleop.trajectory import Trajectory
 
 
@@ -35,6 +38,12 @@ def prepend(first: Trajectory, second: Trajectory) -> Trajectory:
     return Trajectory(np.concatenate([first.t, t2]), np.vstack([first.pos, second.pos]), vel, pen)
 
 
+#: Peak device force (N) above which a trial counts as guided for :class:`NoviceLearning`.
+FELT_FORCE_N = 0.1
+#: A trial teaches at most this many times its hand's plan duration (bounds the memory).
+FELT_HORIZON = 2.0
+
+
 class ImpedanceHand:
     """A hand tracking ``template`` (times from 0) with stiffness, damping and feed-forward.
 
@@ -42,6 +51,7 @@ class ImpedanceHand:
     (held at the template's ends outside it). ``feedforward`` in [0, 1] is how much of the
     device's own inertia and damping the hand compensates. ``writing_onset``: hand time at
     which the letter starts moving (default: the end of the template's resting head).
+    ``letter_start``: hand time at which the letter's plan begins (after a reach; 0 here).
     """
 
     def __init__(self, template: Trajectory, stiffness: float, damping: float,
@@ -53,6 +63,7 @@ class ImpedanceHand:
         self.template = template
         self.writing_onset = (_rest_head(template) if writing_onset is None
                               else float(writing_onset))
+        self.letter_start = 0.0
         self.stiffness = float(stiffness)
         self.damping = float(damping)
         self.feedforward = float(feedforward)
@@ -97,13 +108,85 @@ class ExpertHand(ImpedanceHand):
 
 
 class NoviceHand(ImpedanceHand):
-    """A beginner: a distorted, slower plan, a compliant grip and little feed-forward."""
+    """A beginner: a distorted, slower plan, a compliant grip and little feed-forward.
+
+    ``plan``: the letter as this novice plans it now (default: its own distorted template,
+    :func:`haptic_teleop.handwriting.novice_template`), for a novice that has learned.
+    """
 
     def __init__(self, text: str, seed: int, start: np.ndarray | None = None,
                  stiffness: float = 80.0, damping: float = 3.0,
-                 feedforward: float = 0.5) -> None:
-        super().__init__(**_with_reach(novice_template(text, seed), start),
+                 feedforward: float = 0.5, plan: Trajectory | None = None) -> None:
+        letter = novice_template(text, seed) if plan is None else plan
+        super().__init__(**_with_reach(letter, start),
                          stiffness=stiffness, damping=damping, feedforward=feedforward)
+        self.letter_start = self.duration - letter.duration
+
+
+def adapt_template(template: Trajectory, felt: Trajectory, alpha: float) -> Trajectory:
+    """Move ``template`` toward ``felt`` by ``alpha`` in shape and duration (normalised time)."""
+    if not 0.0 <= alpha <= 1.0:
+        raise ValueError(f'alpha must be in [0, 1], got {alpha}')
+    template = template.shifted_to_zero()
+    felt = felt.shifted_to_zero()
+    duration = template.duration + alpha * (felt.duration - template.duration)
+    rate = (len(template) - 1) / max(template.duration, 1e-9)
+    count = max(2, int(round(duration * rate)) + 1)
+    tau = np.linspace(0.0, 1.0, count)
+    own = _at_phase(template, tau)
+    other = _at_phase(felt, tau)
+    pos = own + alpha * (other - own)
+    t = tau * duration
+    return Trajectory(t, pos, np.gradient(pos, t, axis=0), pos[:, 2] <= PEN_DOWN_Z)
+
+
+class NoviceLearning:
+    """A learning novice's memory between trials: its current plan of ``text``.
+
+    During a trial, :meth:`feel` records the stylus (hand time, position) and the device force
+    on it; :meth:`end_trial` then moves :attr:`plan` toward the path felt from the letter's
+    start (:attr:`NoviceHand.letter_start`) by ``rate`` (:func:`adapt_template`), provided the
+    device guided the hand: its force reached :data:`FELT_FORCE_N`. A trial without guidance
+    teaches nothing: the novice does not know how far its own writing was off.
+    """
+
+    def __init__(self, text: str, seed: int) -> None:
+        self.text, self.seed = text, seed
+        self.plan = novice_template(text, seed)
+        self.trials = 0
+        self._samples: list[tuple[float, float, float, float]] = []
+        self._peak_force = 0.0
+        self._horizon = 0.0
+
+    def hand(self, start: np.ndarray | None = None) -> NoviceHand:
+        """Return a novice hand for the next trial: it writes the current plan after a reach."""
+        hand = NoviceHand(self.text, self.seed, start, plan=self.plan)
+        self._horizon = FELT_HORIZON * hand.duration
+        return hand
+
+    def feel(self, t: float, pos: np.ndarray, force: np.ndarray) -> None:
+        """Record the stylus at hand time ``t`` and the device force (N) on it."""
+        if t > self._horizon:
+            return
+        self._samples.append((t, pos[0], pos[1], pos[2]))
+        self._peak_force = max(self._peak_force, float(np.linalg.norm(force)))
+
+    def end_trial(self, letter_start: float, rate: float) -> bool:
+        """Learn from the trial just ended (see the class docstring); True if the plan moved."""
+        samples = np.array([s for s in self._samples if s[0] >= letter_start]).reshape(-1, 4)
+        guided = self._peak_force >= FELT_FORCE_N
+        self._samples, self._peak_force = [], 0.0
+        if rate <= 0.0 or not guided or len(samples) < 2 or samples[-1, 0] <= samples[0, 0]:
+            return False
+        self.plan = adapt_template(self.plan, Trajectory(samples[:, 0], samples[:, 1:]), rate)
+        self.trials += 1
+        return True
+
+
+def _at_phase(traj: Trajectory, tau: np.ndarray) -> np.ndarray:
+    """Positions of ``traj`` at normalised times ``tau`` in [0, 1]."""
+    phase = (traj.t - traj.t[0]) / max(traj.duration, 1e-9)
+    return np.column_stack([np.interp(tau, phase, traj.pos[:, a]) for a in range(3)])
 
 
 def _rest_head(template: Trajectory) -> float:

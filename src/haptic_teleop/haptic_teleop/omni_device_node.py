@@ -11,6 +11,11 @@ simulation but republishes a real driver's pose (``relay_topic``, by default /ph
 of the ROS 2 Phantom Omni / Geomagic Touch drivers) as /omni/pose, with a finite-difference
 twist, restamped and in the omni frame. /omni/state (latched JSON) says idle, writing or
 done.
+
+With ``learning_rate`` > 0 the novice learns over trials (:class:`hands.NoviceLearning`): a
+trial ends on ~/stop or the next ~/start, and if the device's force guided the hand, its plan
+of the letter moves that fraction toward the path it felt. The plan is kept until the node
+restarts or ``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from haptic_teleop import ros_util
-from haptic_teleop.hands import ExpertHand, ImpedanceHand, NoviceHand
+from haptic_teleop.hands import ExpertHand, ImpedanceHand, NoviceHand, NoviceLearning
 from haptic_teleop.handwriting import PEN_DOWN_Z, check_text, expert_trajectory
 from haptic_teleop.ros_msgs import json_msg, pose_msg, position_of, twist_msg
 from haptic_teleop.stylus import OMNI_FORCE_LIMIT, StylusSim
@@ -71,6 +76,10 @@ class OmniDeviceNode(Node):
             self, 'writing_surface', False,
             'A virtual paper: the stylus cannot go below the pen-down plane z = 0, which the '
             'workspace map takes onto the paper of the arm (hard wall, like the box).')
+        ros_util.declare_float(
+            self, 'learning_rate', 0.0, 0.0, 1.0,
+            'hand=novice: after a guided trial the plan moves this fraction toward the path '
+            'felt (0: the novice does not learn).')
         relay_topic = ros_util.declare_str(
             self, 'relay_topic', '/phantom/pose', 'Real driver pose topic (hand=relay).')
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -85,6 +94,7 @@ class OmniDeviceNode(Node):
         if start_at_glyph and self.hand_kind in ('expert', 'novice'):
             self.sim.reset(expert_trajectory(self.glyph, self.seed, rate_hz=100.0).pos[0])
         self.hand: ImpedanceHand | None = None
+        self.learning: NoviceLearning | None = None
         self.hand_t0 = 0.0
         self.state = ''
         self.force = np.zeros(3)
@@ -146,16 +156,17 @@ class OmniDeviceNode(Node):
             response.success = False
             response.message = 'already writing; call ~/stop first'
             return response
+        self._end_trial()
         glyph = str(self.get_parameter('glyph').value)
         seed = int(self.get_parameter('seed').value)
         try:
-            kind = ExpertHand if self.hand_kind == 'expert' else NoviceHand
-            hand = kind(glyph, seed, start=self.sim.pos.copy())
+            hand = self._new_hand(glyph, seed)
         except ValueError as error:
             response.success = False
             response.message = str(error)
             return response
         self.glyph, self.seed = glyph, seed
+        learned = 0 if self.learning is None else self.learning.trials
         # The hand starts now: the simulation's clock lags by the time since its last tick
         # (planning the hand takes about 0.15 s), which the next tick integrates in one go.
         self.hand, self.hand_t0 = hand, self.sim.t + (time.monotonic() - self.last_wall)
@@ -164,16 +175,41 @@ class OmniDeviceNode(Node):
         response.message = json.dumps({'hand': self.hand_kind, 'glyph': glyph, 'seed': seed,
                                        'duration': round(hand.duration, 3),
                                        'writing_onset': round(hand.writing_onset, 3),
+                                       'letter_duration': round(
+                                           hand.duration - hand.letter_start, 3),
+                                       'trials_learned': learned,
                                        'started_at': self.get_clock().now().nanoseconds * 1e-9})
         return response
 
     def _on_stop(self, request, response):
         was = self.state
-        self.hand = None
+        learned = self._end_trial()
         self._set_state('idle')
         response.success = True
-        response.message = json.dumps({'stopped': was})
+        response.message = json.dumps({'stopped': was, 'learned': learned})
         return response
+
+    def _new_hand(self, glyph: str, seed: int) -> ImpedanceHand:
+        """Return the hand of a new trial, reaching from the stylus (a novice: its plan)."""
+        start = self.sim.pos.copy()
+        if self.hand_kind == 'expert':
+            return ExpertHand(glyph, seed, start=start)
+        if self.learning is None or (self.learning.text, self.learning.seed) != (glyph, seed):
+            self.learning = NoviceLearning(glyph, seed)
+        return self.learning.hand(start)
+
+    def _end_trial(self) -> bool:
+        """Let go of the stylus; a learning novice learns from the trial. True if it learned."""
+        hand, self.hand = self.hand, None
+        if not isinstance(hand, NoviceHand) or self.learning is None:
+            return False
+        rate = float(self.get_parameter('learning_rate').value)
+        learned = self.learning.end_trial(hand.letter_start, rate)
+        if learned:
+            self.get_logger().info(
+                f'the novice learned from trial {self.learning.trials}: its plan of '
+                f'{self.glyph!r} now lasts {self.learning.plan.duration:.2f} s')
+        return learned
 
     # device force ----------------------------------------------------------------------
     def _on_force(self, msg: WrenchStamped) -> None:
@@ -210,6 +246,8 @@ class OmniDeviceNode(Node):
         for done in range(1, steps + 1):
             f_hand = zero if hand is None else hand.force(self.sim.t - self.hand_t0,
                                                           self.sim.pos, self.sim.vel)
+            if self.learning is not None and hand is not None:
+                self.learning.feel(self.sim.t - self.hand_t0, self.sim.pos, device)
             self.sim.step(f_hand, device)
             self.substeps += 1
             if self.substeps % self.per_sample == 0:

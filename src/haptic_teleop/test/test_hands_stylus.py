@@ -1,7 +1,15 @@
 import numpy as np
 import pytest
 
-from haptic_teleop.hands import ExpertHand, ImpedanceHand, NoviceHand, min_jerk_transfer
+from haptic_teleop.hands import (
+    FELT_FORCE_N,
+    ExpertHand,
+    ImpedanceHand,
+    NoviceHand,
+    NoviceLearning,
+    min_jerk_transfer,
+)
+from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.stylus import OMNI_FORCE_LIMIT, StylusSim, saturate
 
 from .lcss_check import score
@@ -96,3 +104,37 @@ def test_saturate_keeps_huge_finite_forces_at_the_limit() -> None:
     assert np.linalg.norm(force) == pytest.approx(3.3)
     assert force[0] > 0 > force[1]
     assert np.all(saturate(np.array([np.inf, 0.0, 0.0]), 3.3) == 0.0)
+
+
+def feel_path(learning: NoviceLearning, path, offset: float, force: float) -> None:
+    """Let ``learning`` feel ``path`` from hand time ``offset`` under a constant force."""
+    for t, pos in zip(path.t - path.t[0] + offset, path.pos):
+        learning.feel(t, pos, np.array([force, 0.0, 0.0]))
+
+
+def test_novice_learns_only_from_guided_trials_and_only_the_letter() -> None:
+    learning = NoviceLearning('3', 1)
+    own = learning.plan
+    felt = expert_trajectory('3', 0, rate_hz=1000.0)  # the expert's pace and shape
+    hand = learning.hand()
+    feel_path(learning, felt, 0.0, 0.5 * FELT_FORCE_N)  # no guidance: nothing learned
+    assert not learning.end_trial(hand.letter_start, 0.5)
+    assert learning.plan is own and learning.trials == 0
+    feel_path(learning, felt, 0.0, 1.0)
+    assert not learning.end_trial(hand.letter_start, 0.0)  # a novice that does not learn
+    # Guided, from elsewhere: the reach before the letter is not part of what is learned.
+    start = own.pos[0] + np.array([0.03, 0.0, 0.01])
+    hand = learning.hand(start)
+    assert hand.letter_start > 0.3 and hand.duration == pytest.approx(
+        hand.letter_start + own.duration, abs=1e-9)
+    learning.feel(0.0, start, np.ones(3))  # during the reach
+    feel_path(learning, felt, hand.letter_start, 1.0)
+    learning.feel(2.0 * hand.duration + 0.01, start, np.zeros(3))  # beyond the horizon
+    assert learning.end_trial(hand.letter_start, 0.5)
+    assert learning.trials == 1
+    plan = learning.plan
+    assert plan.duration == pytest.approx(0.5 * (own.duration + felt.duration), abs=2e-3)
+    np.testing.assert_allclose(plan.pos[0], 0.5 * (own.pos[0] + felt.pos[0]), atol=1e-9)
+    np.testing.assert_allclose(plan.pos[-1], 0.5 * (own.pos[-1] + felt.pos[-1]), atol=1e-9)
+    assert learning.hand().duration == pytest.approx(plan.duration, abs=1e-9)
+    assert not learning.end_trial(0.0, 0.5)  # a trial that felt nothing

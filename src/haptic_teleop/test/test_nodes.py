@@ -116,6 +116,38 @@ def test_device_force_nan_and_stale_handling(ros_graph) -> None:
 
 
 @pytest.mark.ros
+def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
+    ros_graph.start('omni_device_node', {'hand': 'novice', 'glyph': '3', 'seed': 1,
+                                         'learning_rate': 0.5})
+    ros_graph.wait_for_topic('/omni/pose')
+    node = ros_graph.node
+    pub = node.create_publisher(WrenchStamped, '/omni/force', 10)
+    ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 10, 'force subscriber')
+    first = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
+    assert first['trials_learned'] == 0
+    # Guide the hand for 1.5 s of its letter, then end the trial: the plan moves halfway to
+    # what the hand felt: the letter's rest, 1.5 s of writing and the service calls' latency.
+    deadline = time.monotonic() + first['writing_onset'] + 1.5
+    msg = WrenchStamped()
+    msg.wrench.force.y = 0.5
+    while time.monotonic() < deadline:
+        msg.header.stamp = now_stamp(node)
+        pub.publish(msg)
+        time.sleep(0.01)
+    stopped = json.loads(ros_graph.call('/omni_device/stop', Trigger).message)
+    assert stopped['learned'] is True
+    second = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
+    assert second['trials_learned'] == 1
+    rest = first['writing_onset'] - (first['duration'] - first['letter_duration'])
+    halfway = 0.5 * first['letter_duration'] + 0.5 * (rest + 1.5)
+    assert halfway - 0.05 < second['letter_duration'] < halfway + 0.3, (first, second)
+    time.sleep(0.5)  # unguided: nothing to learn
+    assert json.loads(ros_graph.call('/omni_device/stop', Trigger).message)['learned'] is False
+    third = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
+    assert third['trials_learned'] == 1
+
+
+@pytest.mark.ros
 def test_writing_surface_holds_the_stylus_on_the_paper(ros_graph) -> None:
     ros_graph.start('omni_device_node', {'hand': 'none', 'start_at_glyph': False,
                                          'writing_surface': True, 'publish_rate': 500.0})
