@@ -12,7 +12,10 @@ from tests.ros_harness import executable
 
 @pytest.fixture(scope='module')
 def reduced_run(tmp_path_factory):
-    """Run ``skill_experiment --letters 3 --learners svr --quick`` once; its output."""
+    """Run ``skill_experiment --letters 3 --learners svr --quick`` once; its output.
+
+    ``--quick``: one demo, no without-time ablation, one trial of learning over trials.
+    """
     out = tmp_path_factory.mktemp('experiment') / 'out'
     done = subprocess.run(
         [executable('skill_experiment'), '--letters', '3', '--learners', 'svr', '--quick',
@@ -64,3 +67,19 @@ def test_reduced_experiment_guidance_moves_the_novice_toward_the_expert(reduced_
     # measured 40-46 % unguided (its own plan, 40 % slower; scored from the writing onset) and
     # 87-94 % guided in the main job
     assert guided >= 0.6 and guided >= unguided + 0.25, (unguided, guided)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_reduced_experiment_novice_learns_from_guidance(reduced_run):
+    letter = reduced_run[2]['letters']['3']
+    session = letter['novice_training']
+    assert session['skill'] == 'svr' and len(session['trials']) == 1  # --quick: one trial
+    trial = session['trials'][0]
+    assert trial['guided']['trials_learned'] == 0
+    assert trial['unguided_after']['trials_learned'] == 1
+    before = letter['learners']['svr']['novice_unguided']['lcss_5']
+    after = trial['unguided_after']['lcss_5']
+    # measured 45.3 -> 76.1 % after one guided trial at learning rate 0.5
+    assert after >= before + 0.1, (before, after)
+    assert '| trial 1: guided / unguided after |' in reduced_run[1]

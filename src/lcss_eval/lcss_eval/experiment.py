@@ -6,10 +6,12 @@ arm_sim) and the arm's motion is recorded by bag_recorder as this run's expert d
 learners are trained on those bags through skill_learner's ~/train (with and without the time
 input); the arm writes the letter with each learner (skill_learner ~/start, recorded); the
 simulated novice (omni_device hand=novice) writes it unguided and guided by the learned skill
-(guidance_node mode=active); lcss_evaluator's ~/evaluate scores every recording against the
-expert. Then out/report.json, out/report.md, out/figures/ and out/trajectories/ are written
-and Tables I-III are printed beside the paper's numbers. Any dead node or failed stage stops
-the run with a non-zero exit and says which stage failed and why.
+(guidance_node mode=active), then learns over trials: a novice device with ``learning_rate``
+alternates guided trials, after each of which its plan moves toward what it felt, with
+unguided ones (``--training-trials``); lcss_evaluator's ~/evaluate scores every recording
+against the expert. Then out/report.json, out/report.md, out/figures/ and out/trajectories/
+are written and Tables I-III are printed beside the paper's numbers. Any dead node or failed
+stage stops the run with a non-zero exit and says which stage failed and why.
 """
 
 from __future__ import annotations
@@ -57,6 +59,10 @@ NOVICE_DEVICE = {'hand': 'novice', 'seed': NOVICE_SEED, 'writing_surface': True,
 #: scheduling, and the guided hand fell into bursts of oscillation. Lab machines run the
 #: device driver's servo thread real-time; ours gets :data:`SERVO_PRIORITY_ABOVE` more.
 HAPTIC_PRIORITY = 40
+#: Learning over trials: guided trials of the training session (each followed by an unguided
+#: one), and how far the novice's plan moves toward what it felt after each (omni_device's
+#: learning_rate; guidance.novice_trial.training_session's alpha).
+TRAINING_TRIALS, TRAINING_RATE = 3, 0.5
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: Attempts of a skill run that the learner aborts because the arm status went stale.
@@ -447,21 +453,29 @@ class Experiment:
         self.graph.trigger('/bag_recorder/stop')
         return bag, duration, ended
 
-    def novice_trial(self, letter: str, role: str, expert: Path,
-                     learner: str | None, start: np.ndarray, limit: float) -> dict:
-        """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores.
-
-        The novice's writing is scored from its writing onset, which omni_device's ~/start
-        reports: the reach from where the stylus rested to the letter's start is not writing.
-        """
-        from std_srvs.srv import Trigger
-
-        self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter),
+    def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
+        """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""
+        self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter,
+                                                  learning_rate=learning_rate),
                          self.haptic_priority)
         # A loaded machine can take seconds to match a new publisher: the recorder must hear
         # the new device before its hand moves, or the bag misses the head of the letter.
-        # Waiting until this process hears it makes that likely; the bag is checked below.
+        # Waiting until this process hears it makes that likely; novice_trial checks the bag.
         self.topics.wait_device_poses(10, 30.0)
+
+    def novice_trial(self, letter: str, role: str, expert: Path, learner: str | None,
+                     start: np.ndarray, limit: float, fresh: bool = True) -> dict:
+        """Run one novice trial on omni_device (guided by ``learner``'s skill); its scores.
+
+        ``fresh``: on a new device, stopped afterwards; else on the running one, whose hand
+        keeps what it learned. The novice's writing is scored from its writing onset, which
+        omni_device's ~/start reports: the reach from where the stylus rested to the letter's
+        start is not writing. The scores include ``trials_learned`` (by the trial's start).
+        """
+        from std_srvs.srv import Trigger
+
+        if fresh:
+            self.start_novice_device(letter)
         if learner is not None:
             self.load_skill(letter, learner, True)
             self.reset_arm(start)
@@ -484,7 +498,9 @@ class Experiment:
             time.sleep(max(0.0, onset - time.time()))
             self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
-        self.graph.stop('omni_device_node')
+        self.graph.trigger('/omni_device/stop')  # the trial ends: a learning hand learns
+        if fresh:
+            self.graph.stop('omni_device_node')
         heard = float(load_trajectory(bag, '/omni/pose')[0][0])
         if heard > onset:
             # Discovery of the new device can take seconds on a loaded machine; the experiment
@@ -502,7 +518,7 @@ class Experiment:
             # latency, a few ms; the skill's own pen-lowering follows about 0.1 s later).
             timing = {'skill_start_after_onset_s': round(float(target_t[0]) - onset, 3)}
         scores = {**self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window)),
-                  **timing}
+                  **timing, 'trials_learned': int(hand['trials_learned'])}
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
                           f"{100 * scores['lcss_5']:.1f} % (5 %)")
         return scores
@@ -522,7 +538,35 @@ class Experiment:
                 guided = self.retrying(f"'{letter}' {role}", lambda r=role, n=learner:
                                        self.novice_trial(letter, r, expert, n, start, limit))
                 learners[learner].update(novice_unguided=unguided, novice_guided=guided)
+        if self.args.training_trials:
+            skill = 'svr' if 'svr' in self.args.learners else self.args.learners[0]
+            with self.progress(f"'{letter}': novice learning over "
+                               f'{self.args.training_trials} trials ({skill.upper()})'):
+                self.report['letters'][letter]['novice_training'] = self.retrying(
+                    f"'{letter}' novice training", lambda: self.training_session(
+                        letter, expert, skill, start, limit))
         self.graph.stop('guidance_node')
+
+    def training_session(self, letter: str, expert: Path, skill: str, start: np.ndarray,
+                         limit: float) -> dict:
+        """Learning over trials: guided by ``skill``, then unguided, ``--training-trials`` times.
+
+        One novice device learns throughout (:data:`TRAINING_RATE`); its first guided trial is
+        that of a fresh novice, as in :meth:`run_novice`.
+        """
+        self.start_novice_device(letter, TRAINING_RATE)
+        trials = []
+        for number in range(1, self.args.training_trials + 1):
+            guided = self.novice_trial(letter, f'novice_training_{number}_guided', expert, skill,
+                                       start, limit, fresh=False)
+            unguided = self.novice_trial(letter, f'novice_training_{number}_unguided', expert,
+                                         None, start, limit, fresh=False)
+            if unguided['trials_learned'] != number:
+                raise GraphError(f'the novice learned {unguided["trials_learned"]} times in '
+                                 f'{number} guided trials: did the guidance reach it?')
+            trials.append({'guided': guided, 'unguided_after': unguided})
+        self.graph.stop('omni_device_node')
+        return {'skill': skill, 'learning_rate': TRAINING_RATE, 'trials': trials}
 
     def run(self) -> int:
         """Run the whole experiment; 0 on success, 1 (naming the failed stage) on failure."""
@@ -598,6 +642,14 @@ def _priority(text: str) -> int:
     return value
 
 
+def _count(text: str) -> int:
+    """Parse a number of trials: 0 to 20."""
+    value = int(text)
+    if not 0 <= value <= 20:
+        raise argparse.ArgumentTypeError(f'{value} is not in 0..20')
+    return value
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command line of ``skill_experiment``."""
     parser = argparse.ArgumentParser(
@@ -614,9 +666,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help='SCHED_FIFO priority of the haptic loop (omni_device, guidance; '
                         f'its servo thread +{SERVO_PRIORITY_ABOVE}) in the novice trials; 0: '
                         f'normal scheduling (default: {HAPTIC_PRIORITY}, normal when refused)')
+    parser.add_argument('--training-trials', type=_count, default=None, metavar='N',
+                        help='guided trials (each followed by an unguided one) of the '
+                        'novice learning over trials, guided by the SVR skill (else the first '
+                        f'learner); 0: none (default: {TRAINING_TRIALS}, 1 with --quick)')
     parser.add_argument('--quick', action='store_true',
                         help='one demo per letter, no without-time ablation (the CI test)')
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.training_trials is None:
+        args.training_trials = 1 if args.quick else TRAINING_TRIALS
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:

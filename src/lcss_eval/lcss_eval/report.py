@@ -5,8 +5,10 @@
 robot's scores (``lcss_5``, ``lcss_2_5``, ``dtw``, ``frechet``, ``endpoint_error_m``), its
 ``duration_s``, ``train_s``, ``model_bytes``, ``novice_unguided`` and ``novice_guided``
 (score dicts, the novice guided by that learner's skill) and ``no_time`` (the same learner
-trained without the time input: its scores, ``duration_s`` and ``stopped``). Trajectories
-are in out/trajectories/<letter>_<role>.npz (t, xyz; see :mod:`lcss_eval.trajectory_io`).
+trained without the time input: its scores, ``duration_s`` and ``stopped``). A letter's
+``novice_training`` (learning over trials) holds the guiding ``skill``, the ``learning_rate``
+and ``trials``: per trial the score dicts ``guided`` and ``unguided_after``. Trajectories are
+in out/trajectories/<letter>_<role>.npz (t, xyz; see :mod:`lcss_eval.trajectory_io`).
 """
 
 from __future__ import annotations
@@ -116,6 +118,7 @@ def tables_markdown(report: dict[str, Any]) -> str:
         rows.append([letter, LABELS[learner], f'{100 * un["lcss_5"]:.1f}',
                      f'{100 * gu["lcss_5"]:.1f}', f'{100 * (gu["lcss_5"] - un["lcss_5"]):+.1f}'])
     lines += _table(['letter', 'guiding skill', 'unguided', 'guided', 'gain'], rows)
+    lines += _training_table(report)
     lines += ['', '### Without the time input (ablation)', '']
     rows = []
     for letter, learner, entry in _entries(report, 'no_time'):
@@ -127,6 +130,39 @@ def tables_markdown(report: dict[str, Any]) -> str:
     lines += _table(['letter', 'learner', 'LCSS 5 %', 'duration (s)', 'expert (s)',
                      'stopped by itself'], rows)
     return '\n'.join(lines) + '\n'
+
+
+def _training_curves(report: dict) -> dict[str, tuple[dict, float, list[float], list[float]]]:
+    """Per letter with a training session: (session, unguided before, guided, after) in %."""
+    curves = {}
+    for letter, data in report['letters'].items():
+        session = data.get('novice_training') or {'skill': None, 'trials': []}
+        before = (_entry(report, letter, session['skill']) or {}).get('novice_unguided')
+        if session['trials'] and before:
+            curves[letter] = (session, 100 * before['lcss_5'],
+                              [100 * trial['guided']['lcss_5'] for trial in session['trials']],
+                              [100 * trial['unguided_after']['lcss_5']
+                               for trial in session['trials']])
+    return curves
+
+
+def _training_table(report: dict) -> list[str]:
+    """Table of the learning over trials: LCSS 5 % of each guided trial, the unguided after."""
+    curves = _training_curves(report)
+    if not curves:
+        return []
+    trials = max(len(guided) for _, _, guided, _ in curves.values())
+    rows = []
+    for letter, (session, before, guided, after) in curves.items():
+        cells = [f'{g:.1f} / {a:.1f}' for g, a in zip(guided, after)]
+        rows.append([letter, LABELS[session['skill']], f'{session["learning_rate"]:g}',
+                     f'{before:.1f}', *cells, *[''] * (trials - len(cells)),
+                     f'{after[-1] - before:+.1f}'])
+    header = ['letter', 'guiding skill', 'learning rate', 'unguided before',
+              *[f'trial {k}: guided / unguided after' for k in range(1, trials + 1)],
+              'unguided gain']
+    return ['', '### Novice learning over trials: LCSS 5 % against the expert (%)', '',
+            *_table(header, rows)]
 
 
 def _trajectory(traj_dir: Path, letter: str, role: str) -> np.ndarray | None:
@@ -234,6 +270,28 @@ def plot_guidance(report: dict, traj_dir: Path, fig_dir: Path) -> list[Path]:
     return written
 
 
+def plot_training(report: dict, fig_dir: Path) -> list[Path]:
+    """LCSS of the novice over the training trials, guided and unguided, per letter."""
+    import matplotlib.pyplot as plt
+
+    curves = _training_curves(report)
+    if not curves:
+        return []
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for letter, (session, before, guided, after) in curves.items():
+        trials = np.arange(1, len(guided) + 1)
+        line, = ax.plot(np.concatenate([[0], trials]), [before, *after], 'o-',
+                        label=f"'{letter}' unguided")
+        ax.plot(trials, guided, 's--', color=line.get_color(),
+                label=f"'{letter}' guided by {LABELS[session['skill']]}")
+    ax.axhline(90.0, color='grey', lw=0.8, ls=':')
+    ax.set(title='Novice learning over trials', xlabel='trial (0: before training)',
+           ylabel='LCSS 5 % (%)')
+    ax.set_xticks(np.arange(0, max(len(c[2]) for c in curves.values()) + 1))
+    ax.legend(fontsize=8)
+    return [_save(fig, fig_dir / 'novice_training.png')]
+
+
 def plot_bars(report: dict, fig_dir: Path) -> list[Path]:
     """Bar charts of Tables I and II, ours beside the paper's (like Figs. 11-12)."""
     import matplotlib.pyplot as plt
@@ -271,7 +329,8 @@ def write_report(report: dict[str, Any], out: Path) -> list[Path]:
     traj_dir, fig_dir = out / 'trajectories', out / 'figures'
     fig_dir.mkdir(parents=True, exist_ok=True)
     figures = (plot_letters(report, traj_dir, fig_dir) + plot_novice(report, traj_dir, fig_dir)
-               + plot_guidance(report, traj_dir, fig_dir) + plot_bars(report, fig_dir))
+               + plot_guidance(report, traj_dir, fig_dir) + plot_training(report, fig_dir)
+               + plot_bars(report, fig_dir))
     write_json(out / 'report.json', report)
     body = ['# Skill-transfer experiment report', '',
             'Generated by `skill_experiment`; every score can be recomputed from '

@@ -13,7 +13,10 @@ def test_arguments_and_parameter_rendering():
     args = parse_args(['--letters', '3', 'b', '--learners', 'svr', '--quick'])
     assert args.letters == ['3', 'b'] and args.learners == ['svr'] and args.quick
     assert args.rt_priority == 40 and parse_args(['--rt-priority', '0']).rt_priority == 0
-    for bad in (['--letters', 'Q'], ['--rt-priority', '99']):
+    # learning over trials: 3 guided trials in the main job, 1 in a quick run, 0 for none
+    assert args.training_trials == 1 and parse_args([]).training_trials == 3
+    assert parse_args(['--quick', '--training-trials', '0']).training_trials == 0
+    for bad in (['--letters', 'Q'], ['--rt-priority', '99'], ['--training-trials', '-1']):
         with pytest.raises(SystemExit):
             parse_args(bad)
     # guidance's servo thread runs above the rest of the haptic loop, or not real-time at all

@@ -50,12 +50,30 @@ def test_tables_hold_ours_beside_the_paper(tmp_path):
     assert '| 3 | n/a | n/a | 65.7 |' in only_svr  # NN not run: ours n/a, the paper's 65.7
 
 
+def with_training(data: dict) -> dict:
+    """Add a two-trial learning session of the novice on '3', guided by the SVR, to ``data``."""
+    data['letters']['3']['learners']['svr']['novice_unguided'] = {'lcss_5': 0.423}
+    data['letters']['3']['novice_training'] = {
+        'skill': 'svr', 'learning_rate': 0.5,
+        'trials': [{'guided': {'lcss_5': g}, 'unguided_after': {'lcss_5': u}}
+                   for g, u in ((0.91, 0.857), (0.935, 0.9))]}
+    return data
+
+
+def test_training_table_holds_each_trial_and_the_gain(tmp_path):
+    text = rep.tables_markdown(with_training(synthetic_report(tmp_path)))
+    assert ('| letter | guiding skill | learning rate | unguided before | trial 1: guided / '
+            'unguided after | trial 2: guided / unguided after | unguided gain |') in text
+    assert '| 3 | SVR | 0.5 | 42.3 | 91.0 / 85.7 | 93.5 / 90.0 | +47.7 |' in text
+    assert 'learning over trials' not in rep.tables_markdown(synthetic_report(tmp_path))
+
+
 def test_write_report_files(tmp_path):
-    data = synthetic_report(tmp_path)
+    data = with_training(synthetic_report(tmp_path))
     written = rep.write_report(data, tmp_path)
     names = {p.name for p in written}
     assert {'report.json', 'report.md', 'letter_3.png', 'table1_model_size.png',
-            'table2_training_time.png', 'guidance_3_nn.png'} <= names
+            'table2_training_time.png', 'guidance_3_nn.png', 'novice_training.png'} <= names
     assert 'guidance_3_svr.png' not in names  # no guidance target saved for SVR
     assert json.loads((tmp_path / 'report.json').read_text()) == json.loads(json.dumps(data))
     assert all(p.stat().st_size > 1000 for p in written)
