@@ -8,6 +8,12 @@ write each letter unguided and then guided by guidance.novice_trial's field (the
 first demo (lcss_eval.metrics.score, the default protocol). Prints per letter the mean and
 range of the unguided and guided scores and how many novices meet the target of issue 5
 (guided >= 90 % and >= 25 points above unguided); writes novice_population.json to ``--out``.
+
+Learning over trials (``--trials``, as the main job's training session): each novice then
+keeps training (guidance.novice_trial.training_session, learning rate ``--rate``), a guided
+trial followed by an unguided one; per trial the mean guided and unguided-after scores and
+how many novices meet the target in the guided trial (gain over the unguided score before
+training) and reach 90 % unguided.
 """
 
 import argparse
@@ -17,32 +23,40 @@ import time
 
 import numpy as np
 
-from guidance.novice_trial import TRIAL_CONFIG, novice_trial, run_trial
+from guidance.novice_trial import TRIAL_CONFIG, training_session
 from haptic_teleop.files import write_text_atomically
-from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
 from lcss_eval.metrics import score
 
 GUIDED_TARGET, GAIN_TARGET = 90.0, 25.0
 
 
-def letter_population(text: str, novices: int) -> dict:
-    """Unguided and guided LCSS 5 % (%) of ``novices`` novices writing ``text``."""
+def letter_population(text: str, novices: int, trials: int = 1, rate: float = 0.5) -> dict:
+    """Unguided and guided LCSS 5 % (%) of ``novices`` novices writing ``text``, per trial."""
     expert = expert_trajectory(text, 0)
     guide = expert_trajectory(text, 1)
     unguided, guided, peak = [], [], 0.0
     for seed in range(novices):
-        unguided.append(100.0 * score(expert, novice_trial(text, seed))['lcss_5'])
-        record = run_trial(NoviceHand(text, seed), guide)
-        guided.append(100.0 * score(expert, record.trajectory)['lcss_5'])
-        peak = max(peak, record.peak_force)
-    gains = np.subtract(guided, unguided)
-    meets = [g >= GUIDED_TARGET and d >= GAIN_TARGET for g, d in zip(guided, gains)]
-    return {'unguided': [round(u, 1) for u in unguided], 'guided': [round(g, 1) for g in guided],
-            'unguided_mean': round(float(np.mean(unguided)), 1),
-            'guided_mean': round(float(np.mean(guided)), 1),
-            'gain_mean': round(float(np.mean(gains)), 1),
-            'novices_meeting_target': int(sum(meets)), 'peak_force_n': round(peak, 2)}
+        session = training_session(text, guide, trials, rate, seed)
+        unguided.append([100.0 * score(expert, r.trajectory)['lcss_5']
+                         for r in session['unguided']])
+        guided.append([100.0 * score(expert, r.trajectory)['lcss_5']
+                       for r in session['guided']])
+        peak = max([peak, *(r.peak_force for r in session['guided'])])
+    unguided, guided = np.array(unguided), np.array(guided)
+    before = unguided[:, 0]
+    meets = (guided >= GUIDED_TARGET) & (guided - before[:, None] >= GAIN_TARGET)
+    first = guided[:, 0]
+    return {'unguided': np.round(before, 1).tolist(), 'guided': np.round(first, 1).tolist(),
+            'unguided_mean': round(float(before.mean()), 1),
+            'guided_mean': round(float(first.mean()), 1),
+            'gain_mean': round(float((first - before).mean()), 1),
+            'novices_meeting_target': int(meets[:, 0].sum()), 'peak_force_n': round(peak, 2),
+            'learning_rate': rate,
+            'guided_mean_by_trial': np.round(guided.mean(axis=0), 1).tolist(),
+            'unguided_after_mean_by_trial': np.round(unguided[:, 1:].mean(axis=0), 1).tolist(),
+            'meeting_target_by_trial': meets.sum(axis=0).tolist(),
+            'unguided_at_90_by_trial': (unguided[:, 1:] >= GUIDED_TARGET).sum(axis=0).tolist()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,12 +64,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--letters', nargs='+', default=['3', 'b', 'ML'])
     parser.add_argument('--novices', type=int, default=8, help='novices (seeds 0..N-1)')
+    parser.add_argument('--trials', type=int, default=3,
+                        help='guided trials of the learning over trials (default 3)')
+    parser.add_argument('--rate', type=float, default=0.5,
+                        help='learning rate of the novices (default 0.5)')
     parser.add_argument('--out', type=Path, default=Path('out/bench'))
     args = parser.parse_args(argv)
-    if args.novices < 1:
-        parser.error('--novices must be at least 1')
+    if args.novices < 1 or args.trials < 1:
+        parser.error('--novices and --trials must be at least 1')
+    if not 0.0 <= args.rate <= 1.0:
+        parser.error('--rate must be in [0, 1]')
     start = time.perf_counter()
-    letters = {text: letter_population(text, args.novices) for text in args.letters}
+    letters = {text: letter_population(text, args.novices, args.trials, args.rate)
+               for text in args.letters}
     print(f"{args.novices} simulated novices, guided along the expert's second demo "
           f'(K {TRIAL_CONFIG.stiffness:.0f} N/m, limit {TRIAL_CONFIG.force_limit} N); '
           'LCSS 5 % against the expert (%)')
@@ -66,8 +87,15 @@ def main(argv: list[str] | None = None) -> int:
               f'{max(row["unguided"]):.1f}){"":>4}{row["guided_mean"]:>8.1f} '
               f'({min(row["guided"]):.1f}-{max(row["guided"]):.1f}){"":>4}'
               f'{row["gain_mean"]:>+7.1f}{row["novices_meeting_target"]:>10d} of {args.novices}')
+    print(f'\nlearning over {args.trials} trials (rate {args.rate:g}): per trial the mean guided '
+          '/ unguided-after LCSS, novices meeting the target guided, novices at 90 % unguided')
+    for text, row in letters.items():
+        cells = [f'{g:.1f} / {u:.1f} ({m}, {n})' for g, u, m, n in zip(
+            row['guided_mean_by_trial'], row['unguided_after_mean_by_trial'],
+            row['meeting_target_by_trial'], row['unguided_at_90_by_trial'])]
+        print(f'{text:<7}' + '   '.join(cells))
     args.out.mkdir(parents=True, exist_ok=True)
-    result = {'novices': args.novices, 'stiffness': TRIAL_CONFIG.stiffness,
+    result = {'novices': args.novices, 'trials': args.trials, 'stiffness': TRIAL_CONFIG.stiffness,
               'force_limit': TRIAL_CONFIG.force_limit, 'letters': letters,
               'seconds': round(time.perf_counter() - start, 1)}
     path = args.out / 'novice_population.json'
