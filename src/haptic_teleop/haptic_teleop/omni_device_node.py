@@ -12,9 +12,10 @@ of the ROS 2 Phantom Omni / Geomagic Touch drivers) as /omni/pose, with a finite
 twist, restamped and in the omni frame. /omni/state (latched JSON) says idle, writing or
 done.
 
-With ``learning_rate`` > 0 the novice learns over trials (:class:`hands.NoviceLearning`): a
-trial ends on ~/stop or the next ~/start, and if the device's force guided the hand, its plan
-of the letter moves that fraction toward the path it felt. The plan is kept until the node
+With ``learning_rate`` > 0 (read at each ~/start) the novice learns over trials
+(:class:`hands.NoviceLearning`): a trial ends on ~/stop or the next ~/start, and if the
+device's force guided the hand, its plan of the letter moves that fraction toward the path it
+felt. The plan is kept until the node
 restarts or ``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned.
 """
 
@@ -79,7 +80,7 @@ class OmniDeviceNode(Node):
         ros_util.declare_float(
             self, 'learning_rate', 0.0, 0.0, 1.0,
             'hand=novice: after a guided trial the plan moves this fraction toward the path '
-            'felt (0: the novice does not learn).')
+            'felt (0: the novice does not learn; read at each ~/start).')
         relay_topic = ros_util.declare_str(
             self, 'relay_topic', '/phantom/pose', 'Real driver pose topic (hand=relay).')
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -95,6 +96,7 @@ class OmniDeviceNode(Node):
             self.sim.reset(expert_trajectory(self.glyph, self.seed, rate_hz=100.0).pos[0])
         self.hand: ImpedanceHand | None = None
         self.learning: NoviceLearning | None = None
+        self.trial_rate = 0.0
         self.hand_t0 = 0.0
         self.state = ''
         self.force = np.zeros(3)
@@ -166,7 +168,7 @@ class OmniDeviceNode(Node):
             response.message = str(error)
             return response
         self.glyph, self.seed = glyph, seed
-        learned = 0 if self.learning is None else self.learning.trials
+        learned = self.learning.trials if isinstance(hand, NoviceHand) else 0
         # The hand starts now: the simulation's clock lags by the time since its last tick
         # (planning the hand takes about 0.15 s), which the next tick integrates in one go.
         self.hand, self.hand_t0 = hand, self.sim.t + (time.monotonic() - self.last_wall)
@@ -196,6 +198,7 @@ class OmniDeviceNode(Node):
             return ExpertHand(glyph, seed, start=start)
         if self.learning is None or (self.learning.text, self.learning.seed) != (glyph, seed):
             self.learning = NoviceLearning(glyph, seed)
+        self.trial_rate = float(self.get_parameter('learning_rate').value)
         return self.learning.hand(start)
 
     def _end_trial(self) -> bool:
@@ -203,8 +206,7 @@ class OmniDeviceNode(Node):
         hand, self.hand = self.hand, None
         if not isinstance(hand, NoviceHand) or self.learning is None:
             return False
-        rate = float(self.get_parameter('learning_rate').value)
-        learned = self.learning.end_trial(hand.letter_start, rate)
+        learned = self.learning.end_trial(hand.letter_start, self.trial_rate)
         if learned:
             self.get_logger().info(
                 f'the novice learned from trial {self.learning.trials}: its plan of '
@@ -246,7 +248,7 @@ class OmniDeviceNode(Node):
         for done in range(1, steps + 1):
             f_hand = zero if hand is None else hand.force(self.sim.t - self.hand_t0,
                                                           self.sim.pos, self.sim.vel)
-            if self.learning is not None and hand is not None:
+            if self.trial_rate > 0.0 and hand is not None:
                 self.learning.feel(self.sim.t - self.hand_t0, self.sim.pos, device)
             self.sim.step(f_hand, device)
             self.substeps += 1
