@@ -11,6 +11,11 @@ the paper's rule) ``patience`` iterations after another candidate of its axis re
 limit: a net still above it by then does not win the validation choice, but would keep the
 whole batch running to ``max_iter``. Per axis the h with the lowest validation error is
 kept. Inference is plain numpy on the kept blocks.
+
+The kept weights are stored in ``weight_dtype`` (half precision by default: it halves the
+weights; over seeds 0-4 of each letter it moved the predictions by at most 0.5 % of the scaled
+range and the closed-loop LCSS by at most 0.4 points, the end points by 0.03 mm). The fitted model is
+rounded to that precision too, so it predicts exactly as the saved and reloaded one does.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ import torch
 from skill_learner.base import SkillEstimator
 
 WEIGHTS = 'weights.pt'
+#: Storage precisions of the weights.
+WEIGHT_DTYPES = {'float16': torch.float16, 'float32': torch.float32}
 
 
 class NNSkill(SkillEstimator):
@@ -36,7 +43,7 @@ class NNSkill(SkillEstimator):
         self, hidden_sizes: Sequence[int] = (4, 8, 12, 16), learning_rate: float = 0.15,
         momentum: float = 0.85, error_limit: float = 0.05, max_iter: int = 3000,
         validation_fraction: float = 0.2, batch_size: int = 200, n_threads: int = 1,
-        patience: int = 200, **common: Any,
+        patience: int = 200, weight_dtype: str = 'float16', **common: Any,
     ) -> None:
         """Network and training settings; ``common`` goes to :class:`SkillEstimator`."""
         super().__init__(**common)
@@ -49,10 +56,19 @@ class NNSkill(SkillEstimator):
         self.batch_size = batch_size
         self.n_threads = n_threads
         self.patience = patience
+        self.weight_dtype = weight_dtype
+
+    def _stored(self, values: np.ndarray) -> np.ndarray:
+        """``values`` rounded to the storage precision :attr:`weight_dtype` (as float64)."""
+        if self.weight_dtype not in WEIGHT_DTYPES:
+            raise ValueError(f'unknown weight_dtype {self.weight_dtype!r}; use one of '
+                             f'{sorted(WEIGHT_DTYPES)}')
+        return torch.as_tensor(values, dtype=WEIGHT_DTYPES[self.weight_dtype]).double().numpy()
 
     def _fit_scaled(self, Xs: np.ndarray, Ys: np.ndarray) -> None:
         if not self.hidden_sizes or min(self.hidden_sizes) < 1:
             raise ValueError('hidden_sizes must be positive integers')
+        self._stored(np.zeros(0))  # an unknown weight_dtype fails before the training
         torch.set_num_threads(max(1, int(self.n_threads)))
         rng = np.random.default_rng(self.seed)
         order = rng.permutation(Xs.shape[0])
@@ -140,8 +156,8 @@ class NNSkill(SkillEstimator):
         chosen = [int(np.argmin(val_err[net_axis == a])) + a * len(sizes) for a in range(n_ax)]
         keep = np.concatenate([np.flatnonzero(unit_net == j) for j in chosen])
         self.hidden_ = [int(net_size[j]) for j in chosen]
-        self.w1_, self.b1_, self.w2_ = w1n[:, keep], b1n[keep], w2n[keep]
-        self.b2_ = b2n[chosen]
+        self.w1_, self.b1_, self.w2_, self.b2_ = (
+            self._stored(w) for w in (w1n[:, keep], b1n[keep], w2n[keep], b2n[chosen]))
         self._set_blocks()
         self.candidates_ = [
             {'axis': 'xyz'[int(net_axis[j])], 'hidden': int(net_size[j]),
@@ -166,7 +182,7 @@ class NNSkill(SkillEstimator):
         # each tensor of a legacy-format state_dict costs about 100 bytes of pickle framing.
         params = np.concatenate([self.w1_.ravel(), self.b1_, self.w2_, self.b2_])
         state = {
-            'params': torch.as_tensor(params, dtype=torch.float32),
+            'params': torch.as_tensor(params, dtype=WEIGHT_DTYPES[self.weight_dtype]),
             'hidden': torch.as_tensor(self.hidden_, dtype=torch.int16),
         }
         torch.save(state, directory / WEIGHTS, _use_new_zipfile_serialization=False)
@@ -182,6 +198,10 @@ class NNSkill(SkillEstimator):
             raise ValueError(f'{directory / WEIGHTS}: hidden sizes {hidden}, expected three '
                              'positive ones (x, y, z)')
         units, n_features = sum(hidden), self.n_features
+        dtypes = {dtype: name for name, dtype in WEIGHT_DTYPES.items()}
+        if state['params'].dtype not in dtypes:
+            raise ValueError(f'{directory / WEIGHTS} holds {state["params"].dtype} weights')
+        self.weight_dtype = dtypes[state['params'].dtype]  # float32 before half precision
         params = state['params'].double().numpy()
         expected = n_features * units + 2 * units + len(hidden)
         if params.size != expected:

@@ -1,5 +1,7 @@
 """NNSkill: batched paper networks reach a low error, are deterministic and round-trip."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -49,9 +51,35 @@ def test_nn_save_load_round_trip(tmp_path, fitted):
     assert [int(h) for h in state['hidden']] == fitted.hidden_
     loaded = NNSkill.load(tmp_path)
     X = fitted.scaler_x_.inverse_transform(np.random.default_rng(0).uniform(-1, 1, (20, 7)))
-    assert np.allclose(loaded.predict(X), fitted.predict(X), atol=1e-5)
+    # the fitted model holds the half-precision weights it saves: exactly the loaded model
+    assert state['params'].dtype == torch.float16 and loaded.weight_dtype == 'float16'
+    np.testing.assert_array_equal(loaded.predict(X), fitted.predict(X))
     assert meta['model_bytes'] == (tmp_path / WEIGHTS).stat().st_size
-    assert meta['model_bytes'] < 4096
+    # 4 bytes per float32 parameter, 2 per float16 one, plus about 0.5 kB of pickle framing
+    units = sum(fitted.hidden_)
+    assert meta['model_bytes'] < 2 * (9 * units + 3) + 600
+
+
+def test_half_precision_moves_the_predictions_little_and_old_models_load(tmp_path, demo_3):
+    wide = NNSkill(max_iter=800, error_limit=0.0, seed=3, weight_dtype='float32').fit([demo_3])
+    half = NNSkill(max_iter=800, error_limit=0.0, seed=3).fit([demo_3])
+    assert half.hidden_ == wide.hidden_
+    Xs = np.random.default_rng(1).uniform(-1, 1, (2000, 7))
+    change = np.abs(half._predict_scaled(Xs) - wide._predict_scaled(Xs)).max()
+    assert 0.0 < change < 0.005  # of the scaled target range [-1, 1]; measured 0.2-0.3 %
+    wide_meta = wide.save(tmp_path / 'wide')
+    half_meta = half.save(tmp_path / 'half')
+    assert half_meta['model_bytes'] < 0.65 * wide_meta['model_bytes']
+    # a model saved before half precision (float32, no weight_dtype) loads as it was saved
+    meta_path = tmp_path / 'wide' / 'metadata.json'
+    meta = json.loads(meta_path.read_text())
+    del meta['params']['weight_dtype']
+    meta_path.write_text(json.dumps(meta))
+    old = NNSkill.load(tmp_path / 'wide')
+    assert old.weight_dtype == 'float32'
+    np.testing.assert_array_equal(old._predict_scaled(Xs), wide._predict_scaled(Xs))
+    with pytest.raises(ValueError, match='weight_dtype'):
+        NNSkill(weight_dtype='int8').fit([demo_3])
 
 
 def test_weights_that_do_not_fit_the_hidden_sizes_are_refused(tmp_path, fitted):
