@@ -78,6 +78,7 @@ def test_reduced_experiment_novice_learns_from_guidance(reduced_run):
     trial = session['trials'][0]
     assert trial['guided']['trials_learned'] == 0
     assert trial['unguided_after']['trials_learned'] == 1
+    assert trial['guided']['learned'] and not trial['unguided_after']['learned']
     before = letter['learners']['svr']['novice_unguided']['lcss_5']
     after = trial['unguided_after']['lcss_5']
     # measured 45.3 -> 76.1 % after one guided trial at learning rate 0.5

@@ -7,9 +7,9 @@ servo computation of the guidance node - fed with the target's setpoints at 100 
 learner streams them) and with the stylus state every tick; the trial lasts as long as the
 target. Unguided, the novice writes its own template alone.
 
-Learning over trials (:func:`training_session`): after each guided trial the novice's template
-moves toward what it felt (:func:`haptic_teleop.hands.adapt_template`), and the next trial
-starts from it.
+Learning over trials (:func:`training_session`): after each guided trial the novice's plan
+moves toward what it felt while guided (:class:`haptic_teleop.hands.NoviceLearning`, the rule
+of omni_device's ``learning_rate``), and the next trial starts from it.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from guidance.renderer import ForceRenderer, RendererConfig
-from haptic_teleop.hands import ImpedanceHand, NoviceHand, adapt_template
+from haptic_teleop.hands import ImpedanceHand, NoviceHand, NoviceLearning
 from haptic_teleop.handwriting import PEN_DOWN_Z
 from haptic_teleop.stylus import StylusSim
 from haptic_teleop.trajectory import Trajectory
@@ -51,11 +51,12 @@ class TrialRecord:
 
 def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
               config: RendererConfig = TRIAL_CONFIG, start: np.ndarray | None = None,
-              ) -> TrialRecord:
+              learning: NoviceLearning | None = None) -> TrialRecord:
     """Simulate one trial: unguided if ``target`` is None, else guided along ``target``.
 
     The stylus starts at rest at ``start`` (default: the target's first point when guided,
     the hand's template start when not). The guided trial lasts ``target.duration``.
+    ``learning`` (whose :meth:`~NoviceLearning.hand` ``hand`` is) feels the trial.
     """
     dt = 1.0 / SERVO_RATE
     if target is not None:
@@ -85,6 +86,8 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
             renderer.update_device(now, stylus.pos, stylus.vel)
             device = renderer.tick(now, dt)
         force[k] = device
+        if learning is not None:
+            learning.feel(now, stylus.pos, device)
         stylus.step(hand.force(now, stylus.pos, stylus.vel), device)
         pos[k + 1], vel[k + 1] = stylus.pos, stylus.vel
     trajectory = Trajectory(t, pos, vel, pos[:, 2] <= PEN_DOWN_Z)
@@ -100,20 +103,16 @@ def novice_trial(text: str, seed: int = 0, target: Trajectory | None = None,
 def training_session(text: str, target: Trajectory, trials: int = 5, alpha: float = 0.5,
                      seed: int = 0, config: RendererConfig = TRIAL_CONFIG,
                      ) -> dict[str, list[TrialRecord]]:
-    """Alternate unguided and guided trials, the template learning after each guided one.
+    """Alternate unguided and guided trials; the novice learns (rate ``alpha``) from the guided.
 
     Returns ``{'unguided': [...], 'guided': [...]}`` with ``trials + 1`` unguided records
     (before training and after each guided trial) and ``trials`` guided records.
     """
-    novice = NoviceHand(text, seed)
-    hand = ImpedanceHand(novice.template, novice.stiffness, novice.damping, novice.feedforward)
-    unguided = [run_trial(hand)]
+    novice = NoviceLearning(text, seed)
+    unguided = [run_trial(novice.hand())]
     guided = []
     for _ in range(trials):
-        record = run_trial(hand, target, config)
-        guided.append(record)
-        template = adapt_template(hand.template, record.trajectory, alpha)
-        hand = ImpedanceHand(template, hand.stiffness, hand.damping, hand.feedforward)
-        unguided.append(run_trial(hand))
+        guided.append(run_trial(novice.hand(), target, config, learning=novice))
+        novice.end_trial(alpha)
+        unguided.append(run_trial(novice.hand()))
     return {'unguided': unguided, 'guided': guided}
-

@@ -38,9 +38,11 @@ def prepend(first: Trajectory, second: Trajectory) -> Trajectory:
     return Trajectory(np.concatenate([first.t, t2]), np.vstack([first.pos, second.pos]), vel, pen)
 
 
-#: Peak device force (N) above which a trial counts as guided for :class:`NoviceLearning`.
+#: Device force (N) from which :class:`NoviceLearning` counts the stylus as guided.
 FELT_FORCE_N = 0.1
-#: A trial teaches at most this many times its hand's plan duration (bounds the memory).
+#: A guided trial teaches only if its guidance covered this fraction of the plan's duration.
+MIN_FELT_FRACTION = 0.5
+#: A trial records at most this many times the plan's duration (bounds the memory).
 FELT_HORIZON = 2.0
 
 
@@ -51,19 +53,19 @@ class ImpedanceHand:
     (held at the template's ends outside it). ``feedforward`` in [0, 1] is how much of the
     device's own inertia and damping the hand compensates. ``writing_onset``: hand time at
     which the letter starts moving (default: the end of the template's resting head).
-    ``letter_start``: hand time at which the letter's plan begins (after a reach; 0 here).
+    ``letter_start``: hand time at which the letter's plan begins (after a reach, if any).
     """
 
     def __init__(self, template: Trajectory, stiffness: float, damping: float,
                  feedforward: float, mass: float = 0.05, device_damping: float = 0.3,
-                 writing_onset: float | None = None) -> None:
+                 writing_onset: float | None = None, letter_start: float = 0.0) -> None:
         if stiffness <= 0.0 or damping < 0.0 or not 0.0 <= feedforward <= 1.0:
             raise ValueError('stiffness > 0, damping >= 0 and feedforward in [0, 1] required')
         template = template.shifted_to_zero().with_finite_velocity()
         self.template = template
         self.writing_onset = (_rest_head(template) if writing_onset is None
                               else float(writing_onset))
-        self.letter_start = 0.0
+        self.letter_start = float(letter_start)
         self.stiffness = float(stiffness)
         self.damping = float(damping)
         self.feedforward = float(feedforward)
@@ -120,7 +122,6 @@ class NoviceHand(ImpedanceHand):
         letter = novice_template(text, seed) if plan is None else plan
         super().__init__(**_with_reach(letter, start),
                          stiffness=stiffness, damping=damping, feedforward=feedforward)
-        self.letter_start = self.duration - letter.duration
 
 
 def adapt_template(template: Trajectory, felt: Trajectory, alpha: float) -> Trajectory:
@@ -143,11 +144,14 @@ def adapt_template(template: Trajectory, felt: Trajectory, alpha: float) -> Traj
 class NoviceLearning:
     """A learning novice's memory between trials: its current plan of ``text``.
 
-    During a trial, :meth:`feel` records the stylus (hand time, position) and the device force
-    on it; :meth:`end_trial` then moves :attr:`plan` toward the path felt from the letter's
-    start (:attr:`NoviceHand.letter_start`) by ``rate`` (:func:`adapt_template`), provided the
-    device guided the hand: its force reached :data:`FELT_FORCE_N`. A trial without guidance
-    teaches nothing: the novice does not know how far its own writing was off.
+    During a trial of a hand from :meth:`hand`, :meth:`feel` records the stylus (hand time,
+    position) and the device force on it. :meth:`end_trial` learns from the letter as it was
+    guided: the samples from the letter's start (:attr:`ImpedanceHand.letter_start`) to the
+    last one whose force reached :data:`FELT_FORCE_N`. If that covers at least
+    :data:`MIN_FELT_FRACTION` of the plan's duration, the plan moves toward it by ``rate``
+    (:func:`adapt_template`). A trial without guidance teaches nothing (the novice does not
+    know how far its own writing was off), nor does one guided through a part of the letter
+    only (it would squeeze the whole plan into that part).
     """
 
     def __init__(self, text: str, seed: int) -> None:
@@ -155,32 +159,35 @@ class NoviceLearning:
         self.plan = novice_template(text, seed)
         self.trials = 0
         self._samples: list[tuple[float, float, float, float]] = []
-        self._peak_force = 0.0
-        self._horizon = 0.0
+        self._guided = 0
+        self._window = (0.0, 0.0)
 
     def hand(self, start: np.ndarray | None = None) -> NoviceHand:
-        """Return a novice hand for the next trial: it writes the current plan after a reach."""
+        """Return the hand of the next trial: it writes the current plan, after a reach."""
         hand = NoviceHand(self.text, self.seed, start, plan=self.plan)
-        self._horizon = FELT_HORIZON * hand.duration
+        self._samples, self._guided = [], 0
+        self._window = (hand.letter_start,
+                        hand.letter_start + FELT_HORIZON * self.plan.duration)
         return hand
 
     def feel(self, t: float, pos: np.ndarray, force: np.ndarray) -> None:
         """Record the stylus at hand time ``t`` and the device force (N) on it."""
-        if t > self._horizon:
+        if not self._window[0] <= t <= self._window[1]:
             return
         self._samples.append((t, pos[0], pos[1], pos[2]))
-        self._peak_force = max(self._peak_force, float(np.linalg.norm(force)))
+        if force[0] ** 2 + force[1] ** 2 + force[2] ** 2 >= FELT_FORCE_N ** 2:
+            self._guided = len(self._samples)
 
-    def end_trial(self, letter_start: float, rate: float) -> bool:
-        """Learn from the trial just ended (see the class docstring); True if the plan moved."""
-        samples = np.array([s for s in self._samples if s[0] >= letter_start]).reshape(-1, 4)
-        guided = self._peak_force >= FELT_FORCE_N
-        self._samples, self._peak_force = [], 0.0
-        if rate <= 0.0 or not guided or len(samples) < 2 or samples[-1, 0] <= samples[0, 0]:
-            return False
+    def end_trial(self, rate: float) -> tuple[bool, float]:
+        """Learn from the trial just ended: (whether the plan moved, seconds of guided letter)."""
+        samples = np.array(self._samples[:self._guided]).reshape(-1, 4)
+        self._samples, self._guided = [], 0
+        felt = float(samples[-1, 0] - samples[0, 0]) if len(samples) >= 2 else 0.0
+        if rate <= 0.0 or felt < MIN_FELT_FRACTION * self.plan.duration:
+            return False, felt
         self.plan = adapt_template(self.plan, Trajectory(samples[:, 0], samples[:, 1:]), rate)
         self.trials += 1
-        return True
+        return True, felt
 
 
 def _at_phase(traj: Trajectory, tau: np.ndarray) -> np.ndarray:
@@ -195,7 +202,7 @@ def _rest_head(template: Trajectory) -> float:
 
 
 def _with_reach(letter: Trajectory, start: np.ndarray | None) -> dict:
-    """Keyword arguments ``template`` and ``writing_onset`` of :class:`ImpedanceHand`.
+    """Keyword arguments ``template``, ``writing_onset``, ``letter_start`` of ImpedanceHand.
 
     The plan is the letter, after a minimum-jerk reach from ``start`` when the stylus is
     elsewhere (> 1 mm).
@@ -206,4 +213,6 @@ def _with_reach(letter: Trajectory, start: np.ndarray | None) -> dict:
         return {'template': letter, 'writing_onset': onset}
     reach = min_jerk_transfer(start, letter.pos[0], 0.3 + 5.0 * float(distance))
     plan = prepend(reach, letter)
-    return {'template': plan, 'writing_onset': plan.duration - letter.duration + onset}
+    letter_start = plan.duration - letter.duration
+    return {'template': plan, 'writing_onset': letter_start + onset,
+            'letter_start': letter_start}

@@ -14,9 +14,10 @@ done.
 
 With ``learning_rate`` > 0 (read at each ~/start) the novice learns over trials
 (:class:`hands.NoviceLearning`): a trial ends on ~/stop or the next ~/start, and if the
-device's force guided the hand, its plan of the letter moves that fraction toward the path it
-felt. The plan is kept until the node
-restarts or ``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned.
+device's force guided the hand through most of its letter, its plan of the letter moves that
+fraction toward the path it felt while guided. The plan is kept until the node restarts or
+``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned from, ~/stop's
+whether it learned and from how many seconds of guidance (``felt_s``).
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ class OmniDeviceNode(Node):
         ros_util.declare_float(
             self, 'learning_rate', 0.0, 0.0, 1.0,
             'hand=novice: after a guided trial the plan moves this fraction toward the path '
-            'felt (0: the novice does not learn; read at each ~/start).')
+            'felt while guided (0: the novice does not learn; read at each ~/start).')
         relay_topic = ros_util.declare_str(
             self, 'relay_topic', '/phantom/pose', 'Real driver pose topic (hand=relay).')
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -185,10 +186,11 @@ class OmniDeviceNode(Node):
 
     def _on_stop(self, request, response):
         was = self.state
-        learned = self._end_trial()
+        learned, felt = self._end_trial()
         self._set_state('idle')
         response.success = True
-        response.message = json.dumps({'stopped': was, 'learned': learned})
+        response.message = json.dumps({'stopped': was, 'learned': learned,
+                                       'felt_s': round(felt, 3)})
         return response
 
     def _new_hand(self, glyph: str, seed: int) -> ImpedanceHand:
@@ -201,17 +203,21 @@ class OmniDeviceNode(Node):
         self.trial_rate = float(self.get_parameter('learning_rate').value)
         return self.learning.hand(start)
 
-    def _end_trial(self) -> bool:
-        """Let go of the stylus; a learning novice learns from the trial. True if it learned."""
+    def _end_trial(self) -> tuple[bool, float]:
+        """Let go of the stylus; a learning novice learns: (learned, seconds of guidance)."""
         hand, self.hand = self.hand, None
-        if not isinstance(hand, NoviceHand) or self.learning is None:
-            return False
-        learned = self.learning.end_trial(hand.letter_start, self.trial_rate)
+        if not isinstance(hand, NoviceHand) or self.trial_rate <= 0.0:
+            return False, 0.0
+        learned, felt = self.learning.end_trial(self.trial_rate)
         if learned:
             self.get_logger().info(
-                f'the novice learned from trial {self.learning.trials}: its plan of '
-                f'{self.glyph!r} now lasts {self.learning.plan.duration:.2f} s')
-        return learned
+                f'the novice learned from trial {self.learning.trials} ({felt:.2f} s guided): '
+                f'its plan of {self.glyph!r} now lasts {self.learning.plan.duration:.2f} s')
+        elif felt > 0.0:
+            self.get_logger().info(
+                f'the novice learned nothing: guided for {felt:.2f} s of its '
+                f'{self.learning.plan.duration:.2f} s letter')
+        return learned, felt
 
     # device force ----------------------------------------------------------------------
     def _on_force(self, msg: WrenchStamped) -> None:
@@ -239,7 +245,7 @@ class OmniDeviceNode(Node):
         if steps > MAX_SUBSTEPS:
             steps, self.last_wall = MAX_SUBSTEPS, now_wall
         device = self._device_force()
-        hand = self.hand
+        hand, learning = self.hand, self.learning if self.trial_rate > 0.0 else None
         zero = np.zeros(3)
         # Like a device driver, deliver one sample per publish period of device time (every
         # per_sample substeps), even when this tick comes late; each is stamped with the
@@ -248,8 +254,8 @@ class OmniDeviceNode(Node):
         for done in range(1, steps + 1):
             f_hand = zero if hand is None else hand.force(self.sim.t - self.hand_t0,
                                                           self.sim.pos, self.sim.vel)
-            if self.trial_rate > 0.0 and hand is not None:
-                self.learning.feel(self.sim.t - self.hand_t0, self.sim.pos, device)
+            if learning is not None and hand is not None:
+                learning.feel(self.sim.t - self.hand_t0, self.sim.pos, device)
             self.sim.step(f_hand, device)
             self.substeps += 1
             if self.substeps % self.per_sample == 0:

@@ -11,6 +11,7 @@ from haptic_teleop.hands import (
 )
 from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.stylus import OMNI_FORCE_LIMIT, StylusSim, saturate
+from haptic_teleop.trajectory import Trajectory
 
 from .lcss_check import score
 
@@ -112,29 +113,49 @@ def feel_path(learning: NoviceLearning, path, offset: float, force: float) -> No
         learning.feel(t, pos, np.array([force, 0.0, 0.0]))
 
 
-def test_novice_learns_only_from_guided_trials_and_only_the_letter() -> None:
+def test_novice_learns_only_from_guided_trials_and_only_the_guided_letter() -> None:
     learning = NoviceLearning('3', 1)
     own = learning.plan
     felt = expert_trajectory('3', 0, rate_hz=1000.0)  # the expert's pace and shape
-    hand = learning.hand()
+    learning.hand()
     feel_path(learning, felt, 0.0, 0.5 * FELT_FORCE_N)  # no guidance: nothing learned
-    assert not learning.end_trial(hand.letter_start, 0.5)
+    assert learning.end_trial(0.5) == (False, 0.0)
     assert learning.plan is own and learning.trials == 0
+    learning.hand()
     feel_path(learning, felt, 0.0, 1.0)
-    assert not learning.end_trial(hand.letter_start, 0.0)  # a novice that does not learn
-    # Guided, from elsewhere: the reach before the letter is not part of what is learned.
+    assert learning.end_trial(0.0)[0] is False  # a novice that does not learn
+    learning.hand()
+    part = felt.t <= felt.t[0] + 0.4 * own.duration  # guided through 40 % of its plan only
+    feel_path(learning, Trajectory(felt.t[part], felt.pos[part]), 0.0, 1.0)
+    learned, seconds = learning.end_trial(0.5)
+    assert not learned and seconds == pytest.approx(0.4 * own.duration, abs=2e-3)
+    # Guided, from elsewhere: the reach before the letter and the unguided tail after the
+    # guidance let go are not part of what is learned.
     start = own.pos[0] + np.array([0.03, 0.0, 0.01])
     hand = learning.hand(start)
     assert hand.letter_start > 0.3 and hand.duration == pytest.approx(
         hand.letter_start + own.duration, abs=1e-9)
-    learning.feel(0.0, start, np.ones(3))  # during the reach
+    learning.feel(0.1, start, np.ones(3))  # during the reach
     feel_path(learning, felt, hand.letter_start, 1.0)
-    learning.feel(2.0 * hand.duration + 0.01, start, np.zeros(3))  # beyond the horizon
-    assert learning.end_trial(hand.letter_start, 0.5)
+    tail = hand.letter_start + felt.duration + 0.2
+    learning.feel(tail, start, np.zeros(3))  # after the guidance
+    learning.feel(hand.letter_start + 2.0 * own.duration + 0.01, start, np.ones(3))  # too late
+    learned, seconds = learning.end_trial(0.5)
+    assert learned and seconds == pytest.approx(felt.duration, abs=1e-9)
     assert learning.trials == 1
     plan = learning.plan
     assert plan.duration == pytest.approx(0.5 * (own.duration + felt.duration), abs=2e-3)
     np.testing.assert_allclose(plan.pos[0], 0.5 * (own.pos[0] + felt.pos[0]), atol=1e-9)
     np.testing.assert_allclose(plan.pos[-1], 0.5 * (own.pos[-1] + felt.pos[-1]), atol=1e-9)
     assert learning.hand().duration == pytest.approx(plan.duration, abs=1e-9)
-    assert not learning.end_trial(0.0, 0.5)  # a trial that felt nothing
+    assert learning.end_trial(0.5) == (False, 0.0)  # a trial that felt nothing
+
+
+def test_the_reach_is_not_the_letter_for_either_hand() -> None:
+    start = np.array([0.03, -0.04, 0.02])
+    for hand, letter in ((ExpertHand('3', 1, start=start), ExpertHand('3', 1)),
+                         (NoviceHand('3', 1, start=start), NoviceHand('3', 1))):
+        assert letter.letter_start == 0.0
+        assert hand.letter_start == pytest.approx(hand.duration - letter.duration, abs=1e-9)
+        assert hand.writing_onset == pytest.approx(hand.letter_start + letter.writing_onset,
+                                                   abs=1e-9)

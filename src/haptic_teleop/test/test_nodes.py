@@ -125,9 +125,10 @@ def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
     ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 10, 'force subscriber')
     first = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert first['trials_learned'] == 0
-    # Guide the hand for 1.5 s of its letter, then end the trial: the plan moves halfway to
-    # what the hand felt: the letter's rest, 1.5 s of writing and the service calls' latency.
-    deadline = time.monotonic() + first['writing_onset'] + 1.5
+    # Guide the hand for 3 s of its letter (well beyond half its plan), then end the trial:
+    # the plan moves halfway to what the hand felt while guided (the letter's rest and the
+    # guidance), whatever the latency of the ~/stop call.
+    deadline = time.monotonic() + first['writing_onset'] + 3.0
     msg = WrenchStamped()
     msg.wrench.force.y = 0.5
     while time.monotonic() < deadline:
@@ -136,11 +137,14 @@ def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
         time.sleep(0.01)
     stopped = json.loads(ros_graph.call('/omni_device/stop', Trigger).message)
     assert stopped['learned'] is True
+    rest = first['writing_onset'] - (first['duration'] - first['letter_duration'])
+    # the last force counts for 0.1 s (stale after that); the node starts its hand when the
+    # request arrives, a little before this client sees the reply
+    assert rest + 2.95 < stopped['felt_s'] < rest + 3.0 + 0.25, (first, stopped)
     second = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert second['trials_learned'] == 1
-    rest = first['writing_onset'] - (first['duration'] - first['letter_duration'])
-    halfway = 0.5 * first['letter_duration'] + 0.5 * (rest + 1.5)
-    assert halfway - 0.05 < second['letter_duration'] < halfway + 0.3, (first, second)
+    assert second['letter_duration'] == pytest.approx(
+        0.5 * (first['letter_duration'] + stopped['felt_s']), abs=0.01)
     time.sleep(0.5)  # unguided: nothing to learn
     assert json.loads(ros_graph.call('/omni_device/stop', Trigger).message)['learned'] is False
     third = json.loads(ros_graph.call('/omni_device/start', Trigger).message)

@@ -14,8 +14,9 @@ kept. Inference is plain numpy on the kept blocks.
 
 The kept weights are stored in ``weight_dtype`` (half precision by default: it halves the
 weights; over seeds 0-4 of each letter it moved the predictions by at most 0.5 % of the scaled
-range and the closed-loop LCSS by at most 0.4 points, the end points by 0.03 mm). The fitted model is
-rounded to that precision too, so it predicts exactly as the saved and reloaded one does.
+range and the closed-loop LCSS by at most 0.4 points, the end points by 0.03 mm). The fitted
+model is rounded to that precision too, so it predicts exactly as the saved and reloaded one
+does; the training and validation errors are those of the candidates before rounding.
 """
 
 from __future__ import annotations
@@ -58,17 +59,25 @@ class NNSkill(SkillEstimator):
         self.patience = patience
         self.weight_dtype = weight_dtype
 
-    def _stored(self, values: np.ndarray) -> np.ndarray:
-        """``values`` rounded to the storage precision :attr:`weight_dtype` (as float64)."""
+    def _torch_dtype(self) -> torch.dtype:
+        """Return the storage precision :attr:`weight_dtype` (ValueError if unknown)."""
         if self.weight_dtype not in WEIGHT_DTYPES:
             raise ValueError(f'unknown weight_dtype {self.weight_dtype!r}; use one of '
                              f'{sorted(WEIGHT_DTYPES)}')
-        return torch.as_tensor(values, dtype=WEIGHT_DTYPES[self.weight_dtype]).double().numpy()
+        return WEIGHT_DTYPES[self.weight_dtype]
+
+    def _stored(self, values: np.ndarray) -> np.ndarray:
+        """``values`` rounded to the storage precision (as float64); ValueError on overflow."""
+        stored = torch.as_tensor(values, dtype=self._torch_dtype()).double().numpy()
+        if not np.all(np.isfinite(stored)):
+            raise ValueError(f'weights of up to {np.max(np.abs(values)):.3g} exceed the range '
+                             f'of {self.weight_dtype}; use weight_dtype float32')
+        return stored
 
     def _fit_scaled(self, Xs: np.ndarray, Ys: np.ndarray) -> None:
         if not self.hidden_sizes or min(self.hidden_sizes) < 1:
             raise ValueError('hidden_sizes must be positive integers')
-        self._stored(np.zeros(0))  # an unknown weight_dtype fails before the training
+        self._torch_dtype()  # an unknown weight_dtype fails before the training
         torch.set_num_threads(max(1, int(self.n_threads)))
         rng = np.random.default_rng(self.seed)
         order = rng.permutation(Xs.shape[0])
@@ -182,7 +191,7 @@ class NNSkill(SkillEstimator):
         # each tensor of a legacy-format state_dict costs about 100 bytes of pickle framing.
         params = np.concatenate([self.w1_.ravel(), self.b1_, self.w2_, self.b2_])
         state = {
-            'params': torch.as_tensor(params, dtype=WEIGHT_DTYPES[self.weight_dtype]),
+            'params': torch.as_tensor(self._stored(params), dtype=self._torch_dtype()),
             'hidden': torch.as_tensor(self.hidden_, dtype=torch.int16),
         }
         torch.save(state, directory / WEIGHTS, _use_new_zipfile_serialization=False)

@@ -80,6 +80,8 @@ def test_half_precision_moves_the_predictions_little_and_old_models_load(tmp_pat
     np.testing.assert_array_equal(old._predict_scaled(Xs), wide._predict_scaled(Xs))
     with pytest.raises(ValueError, match='weight_dtype'):
         NNSkill(weight_dtype='int8').fit([demo_3])
+    with pytest.raises(ValueError, match='exceed the range of float16'):
+        half._stored(np.array([1.0, 7e4]))
 
 
 def test_weights_that_do_not_fit_the_hidden_sizes_are_refused(tmp_path, fitted):
