@@ -40,7 +40,7 @@ def prepend(first: Trajectory, second: Trajectory) -> Trajectory:
 
 #: Device force (N) from which :class:`NoviceLearning` counts the stylus as guided.
 FELT_FORCE_N = 0.1
-#: A guided trial teaches only if its guidance covered this fraction of the plan's duration.
+#: A guided trial teaches only if its guidance lasted this fraction of the plan's duration.
 MIN_FELT_FRACTION = 0.5
 #: A trial records at most this many times the plan's duration (bounds the memory).
 FELT_HORIZON = 2.0
@@ -145,13 +145,16 @@ class NoviceLearning:
     """A learning novice's memory between trials: its current plan of ``text``.
 
     During a trial of a hand from :meth:`hand`, :meth:`feel` records the stylus (hand time,
-    position) and the device force on it. :meth:`end_trial` learns from the letter as it was
-    guided: the samples from the letter's start (:attr:`ImpedanceHand.letter_start`) to the
-    last one whose force reached :data:`FELT_FORCE_N`. If that covers at least
-    :data:`MIN_FELT_FRACTION` of the plan's duration, the plan moves toward it by ``rate``
-    (:func:`adapt_template`). A trial without guidance teaches nothing (the novice does not
-    know how far its own writing was off), nor does one guided through a part of the letter
-    only (it would squeeze the whole plan into that part).
+    position) and the device force on it; the trial ends with :meth:`end_trial` (a guided
+    trial, when its guidance ends). The novice learns from the letter as it felt it, the
+    samples from the letter's start (:attr:`ImpedanceHand.letter_start`) to the trial's end,
+    if the device guided it through at least :data:`MIN_FELT_FRACTION` of the plan's duration
+    (its force reached :data:`FELT_FORCE_N` that late): the plan moves toward that path by
+    ``rate`` (:func:`adapt_template`). A trial without guidance teaches nothing (the novice
+    does not know how far its own writing was off), nor does one guided through a part of
+    the letter only (it would squeeze the whole plan into that part). Where the hand agrees
+    with the field, near the letter's end of a trained novice, the force is small: the
+    guidance is still there, so the force does not end the lesson.
     """
 
     def __init__(self, text: str, seed: int) -> None:
@@ -179,15 +182,18 @@ class NoviceLearning:
             self._guided = len(self._samples)
 
     def end_trial(self, rate: float) -> tuple[bool, float]:
-        """Learn from the trial just ended: (whether the plan moved, seconds of guided letter)."""
-        samples = np.array(self._samples[:self._guided]).reshape(-1, 4)
+        """Learn from the trial just ended: (whether the plan moved, seconds learned from).
+
+        The seconds are those of the letter felt when it learned, else of its guidance.
+        """
+        samples = np.array(self._samples).reshape(-1, 4)
+        guided = (samples[self._guided - 1, 0] - samples[0, 0]) if self._guided else 0.0
         self._samples, self._guided = [], 0
-        felt = float(samples[-1, 0] - samples[0, 0]) if len(samples) >= 2 else 0.0
-        if rate <= 0.0 or felt < MIN_FELT_FRACTION * self.plan.duration:
-            return False, felt
+        if rate <= 0.0 or guided < MIN_FELT_FRACTION * self.plan.duration:
+            return False, float(guided)
         self.plan = adapt_template(self.plan, Trajectory(samples[:, 0], samples[:, 1:]), rate)
         self.trials += 1
-        return True, felt
+        return True, float(samples[-1, 0] - samples[0, 0])
 
 
 def _at_phase(traj: Trajectory, tau: np.ndarray) -> np.ndarray:

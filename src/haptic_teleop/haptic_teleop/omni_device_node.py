@@ -14,10 +14,11 @@ done.
 
 With ``learning_rate`` > 0 (read at each ~/start) the novice learns over trials
 (:class:`hands.NoviceLearning`): a trial ends on ~/stop or the next ~/start, and if the
-device's force guided the hand through most of its letter, its plan of the letter moves that
-fraction toward the path it felt while guided. The plan is kept until the node restarts or
+device's force guided the hand through at least half its letter, its plan of the letter moves
+that fraction toward the path it felt from the letter's start to the trial's end (call
+~/stop when the guidance ends). The plan is kept until the node restarts or
 ``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned from, ~/stop's
-whether it learned and from how many seconds of guidance (``felt_s``).
+whether it learned and from how many seconds of the letter (``felt_s``).
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ class OmniDeviceNode(Node):
         ros_util.declare_float(
             self, 'learning_rate', 0.0, 0.0, 1.0,
             'hand=novice: after a guided trial the plan moves this fraction toward the path '
-            'felt while guided (0: the novice does not learn; read at each ~/start).')
+            'felt (0: the novice does not learn; read at each ~/start).')
         relay_topic = ros_util.declare_str(
             self, 'relay_topic', '/phantom/pose', 'Real driver pose topic (hand=relay).')
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -204,14 +205,14 @@ class OmniDeviceNode(Node):
         return self.learning.hand(start)
 
     def _end_trial(self) -> tuple[bool, float]:
-        """Let go of the stylus; a learning novice learns: (learned, seconds of guidance)."""
+        """Let go of the stylus; a learning novice learns: (learned, seconds learned from)."""
         hand, self.hand = self.hand, None
         if not isinstance(hand, NoviceHand) or self.trial_rate <= 0.0:
             return False, 0.0
         learned, felt = self.learning.end_trial(self.trial_rate)
         if learned:
             self.get_logger().info(
-                f'the novice learned from trial {self.learning.trials} ({felt:.2f} s guided): '
+                f'the novice learned from trial {self.learning.trials} ({felt:.2f} s felt): '
                 f'its plan of {self.glyph!r} now lasts {self.learning.plan.duration:.2f} s')
         elif felt > 0.0:
             self.get_logger().info(

@@ -113,7 +113,7 @@ def feel_path(learning: NoviceLearning, path, offset: float, force: float) -> No
         learning.feel(t, pos, np.array([force, 0.0, 0.0]))
 
 
-def test_novice_learns_only_from_guided_trials_and_only_the_guided_letter() -> None:
+def test_novice_learns_only_from_guided_trials_and_only_the_letter() -> None:
     learning = NoviceLearning('3', 1)
     own = learning.plan
     felt = expert_trajectory('3', 0, rate_hz=1000.0)  # the expert's pace and shape
@@ -129,18 +129,18 @@ def test_novice_learns_only_from_guided_trials_and_only_the_guided_letter() -> N
     feel_path(learning, Trajectory(felt.t[part], felt.pos[part]), 0.0, 1.0)
     learned, seconds = learning.end_trial(0.5)
     assert not learned and seconds == pytest.approx(0.4 * own.duration, abs=2e-3)
-    # Guided, from elsewhere: the reach before the letter and the unguided tail after the
-    # guidance let go are not part of what is learned.
+    # Guided, from elsewhere: the reach before the letter is not part of what is learned,
+    # the letter's end, where the hand agrees with the field (no force), is.
     start = own.pos[0] + np.array([0.03, 0.0, 0.01])
     hand = learning.hand(start)
     assert hand.letter_start > 0.3 and hand.duration == pytest.approx(
         hand.letter_start + own.duration, abs=1e-9)
     learning.feel(0.1, start, np.ones(3))  # during the reach
     feel_path(learning, felt, hand.letter_start, 1.0)
-    tail = hand.letter_start + felt.duration + 0.2
-    learning.feel(tail, start, np.zeros(3))  # after the guidance
+    learning.feel(hand.letter_start + felt.duration + 0.2, felt.pos[-1], np.zeros(3))
     learning.feel(hand.letter_start + 2.0 * own.duration + 0.01, start, np.ones(3))  # too late
     learned, seconds = learning.end_trial(0.5)
+    felt = Trajectory(np.append(felt.t, felt.t[-1] + 0.2), np.vstack([felt.pos, felt.pos[-1]]))
     assert learned and seconds == pytest.approx(felt.duration, abs=1e-9)
     assert learning.trials == 1
     plan = learning.plan

@@ -126,8 +126,7 @@ def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
     first = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert first['trials_learned'] == 0
     # Guide the hand for 3 s of its letter (well beyond half its plan), then end the trial:
-    # the plan moves halfway to what the hand felt while guided (the letter's rest and the
-    # guidance), whatever the latency of the ~/stop call.
+    # the plan moves halfway to what the hand felt from the letter's start to ~/stop.
     deadline = time.monotonic() + first['writing_onset'] + 3.0
     msg = WrenchStamped()
     msg.wrench.force.y = 0.5
@@ -138,9 +137,9 @@ def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
     stopped = json.loads(ros_graph.call('/omni_device/stop', Trigger).message)
     assert stopped['learned'] is True
     rest = first['writing_onset'] - (first['duration'] - first['letter_duration'])
-    # the last force counts for 0.1 s (stale after that); the node starts its hand when the
-    # request arrives, a little before this client sees the reply
-    assert rest + 2.95 < stopped['felt_s'] < rest + 3.0 + 0.25, (first, stopped)
+    # the node starts its hand when the request arrives, a little before this client sees the
+    # reply; the test harness's ~/stop call takes 0.3 s and more
+    assert rest + 3.25 < stopped['felt_s'] < rest + 3.0 + 1.0, (first, stopped)
     second = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert second['trials_learned'] == 1
     assert second['letter_duration'] == pytest.approx(

@@ -100,6 +100,10 @@ class RecordingLate(TrialLost):
     """The recorder heard the novice's new device only after its writing had begun."""
 
 
+class LessonLost(TrialLost):
+    """A learning novice learned from an unguided trial, or not from a guided one."""
+
+
 @dataclass
 class Progress:
     """Stage lines with the elapsed time since the start of the run."""
@@ -470,7 +474,8 @@ class Experiment:
         ``fresh``: on a new device, stopped afterwards; else on the running one, whose hand
         keeps what it learned. The novice's writing is scored from its writing onset, which
         omni_device's ~/start reports: the reach from where the stylus rested to the letter's
-        start is not writing. The scores include ``trials_learned`` (by the trial's start).
+        start is not writing. The scores include ``trials_learned`` (by the trial's start) and
+        ``learned`` (from this trial).
         """
         from std_srvs.srv import Trigger
 
@@ -497,8 +502,9 @@ class Experiment:
             # the hand, led to the letter's end, is done when the field lets go.
             time.sleep(max(0.0, onset - time.time()))
             self.run_skill(limit)
+        # The trial ends with its guidance: a learning hand learns from the letter until now.
+        ended = self.graph.trigger('/omni_device/stop')
         self.graph.trigger('/bag_recorder/stop')
-        self.graph.trigger('/omni_device/stop')  # the trial ends: a learning hand learns
         if fresh:
             self.graph.stop('omni_device_node')
         heard = float(load_trajectory(bag, '/omni/pose')[0][0])
@@ -518,7 +524,8 @@ class Experiment:
             # latency, a few ms; the skill's own pen-lowering follows about 0.1 s later).
             timing = {'skill_start_after_onset_s': round(float(target_t[0]) - onset, 3)}
         scores = {**self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window)),
-                  **timing, 'trials_learned': int(hand['trials_learned'])}
+                  **timing, 'trials_learned': int(hand['trials_learned']),
+                  'learned': bool(ended['learned'])}
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
                           f"{100 * scores['lcss_5']:.1f} % (5 %)")
         return scores
@@ -561,9 +568,10 @@ class Experiment:
                                        start, limit, fresh=False)
             unguided = self.novice_trial(letter, f'novice_training_{number}_unguided', expert,
                                          None, start, limit, fresh=False)
-            if unguided['trials_learned'] != number:
-                raise GraphError(f'the novice learned {unguided["trials_learned"]} times in '
-                                 f'{number} guided trials: did the guidance reach it?')
+            if not guided['learned'] or unguided['learned']:
+                raise LessonLost(f'trial {number}: the novice learned '
+                                 + ('from the unguided writing too' if unguided['learned']
+                                    else 'nothing from the guided writing'))
             trials.append({'guided': guided, 'unguided_after': unguided})
         self.graph.stop('omni_device_node')
         return {'skill': skill, 'learning_rate': TRAINING_RATE, 'trials': trials}
