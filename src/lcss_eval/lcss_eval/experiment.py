@@ -100,6 +100,10 @@ class RecordingLate(TrialLost):
     """The recorder heard the novice's new device only after its writing had begun."""
 
 
+class MessagesLost(TrialLost):
+    """A trial's recording lost messages of a 100 Hz stream (an overloaded machine)."""
+
+
 class LessonLost(TrialLost):
     """A learning novice learned from an unguided trial, or not from a guided one."""
 
@@ -273,16 +277,17 @@ class Experiment:
 
         Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. Only the
         samples stamped within ``window`` (first, last; s) are kept. A recording that lost
-        messages (below :data:`MIN_RATE_HZ`) fails the stage.
+        messages (below :data:`MIN_RATE_HZ`) raises :class:`MessagesLost`: a trial is
+        repeated, a stage (the expert's replay) fails.
         """
         t, xyz = load_trajectory(bag, topic)
         inside = (t >= window[0]) & (t <= window[1])
         t, xyz = t[inside], xyz[inside]
         rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
         if rate < MIN_RATE_HZ:
-            raise GraphError(f'{bag.name} holds {topic} at {rate:.0f} Hz (< {MIN_RATE_HZ:.0f} Hz '
-                             'of the 100 Hz stream): messages were lost, is the machine '
-                             'overloaded?')
+            raise MessagesLost(f'{bag.name} holds {topic} at {rate:.0f} Hz (< '
+                               f'{MIN_RATE_HZ:.0f} Hz of the 100 Hz stream): messages were '
+                               'lost, is the machine overloaded?')
         if topic.startswith('/omni/'):
             xyz = _workspace_map().to_robot(xyz)
         t, xyz = trim_rest(t, xyz)
@@ -431,10 +436,10 @@ class Experiment:
                 with p(f'{tag}: the arm writes'):
                     role = f'robot_{learner}' + ('' if use_time else '_notime')
                     self.load_skill(letter, learner, use_time)
-                    bag, duration, ended = self.retrying(
+                    written, duration, ended = self.retrying(
                         f'{tag} writing', lambda r=role: self.robot_trial(letter, r, start,
                                                                           limit))
-                    scores = self.evaluate(expert, self.save(letter, role, bag))
+                    scores = self.evaluate(expert, written)
                     p.say(f'{tag}: LCSS {100 * scores["lcss_5"]:.1f} % (5 %), '
                           f'{100 * scores["lcss_2_5"]:.1f} % (2.5 %), end point '
                           f'{1e3 * scores["endpoint_error_m"]:.2f} mm, {duration:.1f} s')
@@ -450,12 +455,15 @@ class Experiment:
 
     def robot_trial(self, letter: str, role: str, start: np.ndarray, limit: float
                     ) -> tuple[Path, float, bool]:
-        """Let the arm write with the loaded skill from ``start``; (bag, duration, ended)."""
+        """Let the arm write with the loaded skill from ``start``.
+
+        Returns the saved trajectory, the skill's duration and whether it ended by itself.
+        """
         self.reset_arm(start)
         bag = self.record(f'{letter}_{role}')
         duration, ended = self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
-        return bag, duration, ended
+        return self.save(letter, role, bag), duration, ended
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
         """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""

@@ -66,12 +66,19 @@ class StubGraph:
 
 
 def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
-    from lcss_eval.experiment import SKILL_ATTEMPTS, Experiment, RecordingLate, SkillLost
+    from lcss_eval.experiment import (
+        SKILL_ATTEMPTS,
+        Experiment,
+        MessagesLost,
+        RecordingLate,
+        SkillLost,
+    )
 
     run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path)]))
     run.graph = StubGraph()
     outcomes = [RecordingLate('the recorder heard the device 1.20 s after the writing onset'),
                 SkillLost('stale arm status'), 'scores']
+    assert SKILL_ATTEMPTS == 3
 
     def trial():
         outcome = outcomes.pop(0)
@@ -84,6 +91,11 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
     notes = run.report['notes'][-2:]
     assert '1.20 s after the writing onset; attempt 2 of' in notes[0]
     assert notes[1].endswith(f'stale arm status; attempt 3 of {SKILL_ATTEMPTS}')
+
+    # a recording that lost messages of a 100 Hz stream (an overloaded machine)
+    outcomes.extend([MessagesLost('3_novice_guided_svr holds /skill/target at 34 Hz'), 'again'])
+    assert run.retrying("'3' novice_guided_svr", trial) == 'again'
+    assert 'at 34 Hz; attempt 2 of 3' in run.report['notes'][-1]
 
     def always_late():
         raise RecordingLate('late')
