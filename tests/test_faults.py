@@ -391,6 +391,7 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
                                          for f in list(forces)), 30, 'guidance to resume')
         time.sleep(ramp_in + 0.5)
     finally:
+        targets_end = time.time()
         timer.cancel()
     t_back = min(stamp_s(p) for p in poses[n_poses:])
     series = sorted((stamp_s(f), norm3(f.wrench.force)) for f in forces)
@@ -426,4 +427,9 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
         bound = raw_max(t_on + t)
         assert f <= min(3.3, bound * (t + 0.005) / ramp_in) + 1e-9, (t, f, bound)
     assert raw_max(t_on + 0.02) * 0.02 / ramp_in < 3.3 / 4  # tight enough to catch a step
-    assert max(f for t, f in resumed if t > ramp_in) > 0.05  # guidance really resumed
+    # Guidance really resumed: after the ramp the field carries the free stylus around the
+    # moving circle (its force then falls to the ~0.02 N the circle needs: mass and damping).
+    held = [math.dist((p.pose.position.x, p.pose.position.y, p.pose.position.z),
+                      circle(stamp_s(p)))
+            for p in poses[n_poses:] if t_on + ramp_in < stamp_s(p) < targets_end - 0.05]
+    assert len(held) > 10 and max(held) < 0.005, (len(held), max(held, default=None))
