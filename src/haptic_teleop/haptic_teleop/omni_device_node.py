@@ -246,7 +246,9 @@ class OmniDeviceNode(Node):
         if steps > MAX_SUBSTEPS:
             steps, self.last_wall = MAX_SUBSTEPS, now_wall
         device = self._device_force()
-        hand, learning = self.hand, self.learning if self.trial_rate > 0.0 else None
+        hand = self.hand
+        # the learning novice feels its trial (decided once per tick, not per substep)
+        feel = self.learning.feel if hand is not None and self.trial_rate > 0.0 else None
         zero = np.zeros(3)
         # Like a device driver, deliver one sample per publish period of device time (every
         # per_sample substeps), even when this tick comes late; each is stamped with the
@@ -255,8 +257,8 @@ class OmniDeviceNode(Node):
         for done in range(1, steps + 1):
             f_hand = zero if hand is None else hand.force(self.sim.t - self.hand_t0,
                                                           self.sim.pos, self.sim.vel)
-            if learning is not None and hand is not None:
-                learning.feel(self.sim.t - self.hand_t0, self.sim.pos, device)
+            if feel is not None:
+                feel(self.sim.t - self.hand_t0, self.sim.pos, device)
             self.sim.step(f_hand, device)
             self.substeps += 1
             if self.substeps % self.per_sample == 0:

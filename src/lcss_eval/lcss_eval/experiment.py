@@ -650,20 +650,15 @@ def _workspace_map():
     return default_map()
 
 
-def _priority(text: str) -> int:
-    """Parse a SCHED_FIFO priority for the haptic loop: 0 (normal scheduling) to 89."""
-    value = int(text)
-    if not 0 <= value <= 99 - SERVO_PRIORITY_ABOVE:
-        raise argparse.ArgumentTypeError(f'{value} is not in 0..{99 - SERVO_PRIORITY_ABOVE}')
-    return value
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    """Return an argparse type: an integer from ``low`` to ``high``."""
+    def parse(text: str) -> int:
+        value = int(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f'{value} is not in {low}..{high}')
+        return value
 
-
-def _count(text: str) -> int:
-    """Parse a number of trials: 0 to 20."""
-    value = int(text)
-    if not 0 <= value <= 20:
-        raise argparse.ArgumentTypeError(f'{value} is not in 0..20')
-    return value
+    return parse
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -677,12 +672,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         choices=list(rep.LEARNERS))
     parser.add_argument('--bags', default=str(REPO_BAGS),
                         help='directory of the expert demo bags (default: the shipped bags/)')
-    parser.add_argument('--rt-priority', type=_priority, default=HAPTIC_PRIORITY,
+    parser.add_argument('--rt-priority', type=_int_in(0, 99 - SERVO_PRIORITY_ABOVE),
+                        default=HAPTIC_PRIORITY,
                         metavar='0..89',
                         help='SCHED_FIFO priority of the haptic loop (omni_device, guidance; '
                         f'its servo thread +{SERVO_PRIORITY_ABOVE}) in the novice trials; 0: '
                         f'normal scheduling (default: {HAPTIC_PRIORITY}, normal when refused)')
-    parser.add_argument('--training-trials', type=_count, default=None, metavar='N',
+    parser.add_argument('--training-trials', type=_int_in(0, 20), default=None, metavar='N',
                         help='guided trials (each followed by an unguided one) of the '
                         'novice learning over trials, guided by the SVR skill (else the first '
                         f'learner); 0: none (default: {TRAINING_TRIALS}, 1 with --quick)')

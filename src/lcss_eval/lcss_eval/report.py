@@ -136,9 +136,11 @@ def _training_curves(report: dict) -> dict[str, tuple[dict, float, list[float], 
     """Per letter with a training session: (session, unguided before, guided, after) in %."""
     curves = {}
     for letter, data in report['letters'].items():
-        session = data.get('novice_training') or {'skill': None, 'trials': []}
+        session = data.get('novice_training')
+        if not session or not session['trials']:
+            continue
         before = (_entry(report, letter, session['skill']) or {}).get('novice_unguided')
-        if session['trials'] and before:
+        if before:
             curves[letter] = (session, 100 * before['lcss_5'],
                               [100 * trial['guided']['lcss_5'] for trial in session['trials']],
                               [100 * trial['unguided_after']['lcss_5']
