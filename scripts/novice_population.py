@@ -13,45 +13,58 @@ Learning over trials (``--trials``, as the main job's training session): each no
 keeps training (guidance.novice_trial.training_session, learning rate ``--rate``), a guided
 trial followed by an unguided one; per trial the mean guided and unguided-after scores and
 how many novices meet the target in the guided trial (gain over the unguided score before
-training) and reach 90 % unguided.
+training) and reach 90 % unguided. As in the main job, the field's centre waits up to
+``--max-lag`` s for a novice that lags along the path in the protocol's guided trial and is
+time-indexed, the paper's, in the learning over trials (``--training-max-lag`` 0;
+guidance.timing).
 """
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 import time
 
 import numpy as np
 
-from guidance.novice_trial import TRIAL_CONFIG, training_session
+from guidance.novice_trial import TRAINING_CONFIG, TRIAL_CONFIG, run_trial, training_session
+from guidance.renderer import RendererConfig
 from haptic_teleop.files import write_text_atomically
+from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
 from lcss_eval.metrics import score
 
 GUIDED_TARGET, GAIN_TARGET = 90.0, 25.0
 
 
-def letter_population(text: str, novices: int, trials: int = 1, rate: float = 0.5) -> dict:
-    """Unguided and guided LCSS 5 % (%) of ``novices`` novices writing ``text``, per trial."""
+def letter_population(text: str, novices: int, trials: int = 1, rate: float = 0.5,
+                      config: RendererConfig = TRIAL_CONFIG,
+                      training_config: RendererConfig = TRAINING_CONFIG) -> dict:
+    """Unguided and guided LCSS 5 % (%) of ``novices`` novices writing ``text``, per trial.
+
+    The protocol's guided trial uses ``config``, the learning over trials ``training_config``.
+    """
     expert = expert_trajectory(text, 0)
     guide = expert_trajectory(text, 1)
-    unguided, guided, peak = [], [], 0.0
+    first, unguided, guided, peak = [], [], [], 0.0
     for seed in range(novices):
-        session = training_session(text, guide, trials, rate, seed)
+        trial = run_trial(NoviceHand(text, seed), guide, config)
+        first.append(100.0 * score(expert, trial.trajectory)['lcss_5'])
+        session = training_session(text, guide, trials, rate, seed, training_config)
         unguided.append([100.0 * score(expert, r.trajectory)['lcss_5']
                          for r in session['unguided']])
         guided.append([100.0 * score(expert, r.trajectory)['lcss_5']
                        for r in session['guided']])
-        peak = max([peak, *(r.peak_force for r in session['guided'])])
-    unguided, guided = np.array(unguided), np.array(guided)
+        peak = max([peak, trial.peak_force, *(r.peak_force for r in session['guided'])])
+    first, unguided, guided = np.array(first), np.array(unguided), np.array(guided)
     before = unguided[:, 0]
     meets = (guided >= GUIDED_TARGET) & (guided - before[:, None] >= GAIN_TARGET)
-    first = guided[:, 0]
+    meets_first = (first >= GUIDED_TARGET) & (first - before >= GAIN_TARGET)
     return {'unguided': np.round(before, 1).tolist(), 'guided': np.round(first, 1).tolist(),
             'unguided_mean': round(float(before.mean()), 1),
             'guided_mean': round(float(first.mean()), 1),
             'gain_mean': round(float((first - before).mean()), 1),
-            'novices_meeting_target': int(meets[:, 0].sum()), 'peak_force_n': round(peak, 2),
+            'novices_meeting_target': int(meets_first.sum()), 'peak_force_n': round(peak, 2),
             'learning_rate': rate,
             'guided_mean_by_trial': np.round(guided.mean(axis=0), 1).tolist(),
             'unguided_after_mean_by_trial': np.round(unguided[:, 1:].mean(axis=0), 1).tolist(),
@@ -68,17 +81,29 @@ def main(argv: list[str] | None = None) -> int:
                         help='guided trials of the learning over trials (default 3)')
     parser.add_argument('--rate', type=float, default=0.5,
                         help='learning rate of the novices (default 0.5)')
+    parser.add_argument('--max-lag', type=float, default=TRIAL_CONFIG.max_lag,
+                        help="longest wait of the field's centre for a lagging novice in the "
+                        f'guided trial, s (guidance.timing; default {TRIAL_CONFIG.max_lag:g}, '
+                        '0: time-indexed)')
+    parser.add_argument('--training-max-lag', type=float, default=TRAINING_CONFIG.max_lag,
+                        help='the same in the learning over trials (default '
+                        f'{TRAINING_CONFIG.max_lag:g})')
     parser.add_argument('--out', type=Path, default=Path('out/bench'))
     args = parser.parse_args(argv)
     if args.novices < 1 or args.trials < 1:
         parser.error('--novices and --trials must be at least 1')
     if not 0.0 <= args.rate <= 1.0:
         parser.error('--rate must be in [0, 1]')
+    if not (0.0 <= args.max_lag <= 0.5 and 0.0 <= args.training_max_lag <= 0.5):
+        parser.error('--max-lag and --training-max-lag must be in [0, 0.5] s')
+    config, training = (dataclasses.replace(TRIAL_CONFIG, max_lag=lag)
+                        for lag in (args.max_lag, args.training_max_lag))
     start = time.perf_counter()
-    letters = {text: letter_population(text, args.novices, args.trials, args.rate)
-               for text in args.letters}
+    letters = {text: letter_population(text, args.novices, args.trials, args.rate, config,
+                                       training) for text in args.letters}
     print(f"{args.novices} simulated novices, guided along the expert's second demo "
-          f'(K {TRIAL_CONFIG.stiffness:.0f} N/m, limit {TRIAL_CONFIG.force_limit} N); '
+          f'(K {config.stiffness:.0f} N/m, limit {config.force_limit} N, centre waits up to '
+          f'{config.max_lag:g} s, in the training {training.max_lag:g} s); '
           'LCSS 5 % against the expert (%)')
     print(f'{"letter":<7}{"unguided mean (range)":>24}{"guided mean (range)":>24}'
           f'{"gain":>7}{"meet >=90 & +25":>17}')
@@ -95,8 +120,10 @@ def main(argv: list[str] | None = None) -> int:
             row['meeting_target_by_trial'], row['unguided_at_90_by_trial'])]
         print(f'{text:<7}' + '   '.join(cells))
     args.out.mkdir(parents=True, exist_ok=True)
-    result = {'novices': args.novices, 'trials': args.trials, 'stiffness': TRIAL_CONFIG.stiffness,
-              'force_limit': TRIAL_CONFIG.force_limit, 'letters': letters,
+    result = {'novices': args.novices, 'trials': args.trials, 'stiffness': config.stiffness,
+              'force_limit': config.force_limit, 'max_lag': config.max_lag,
+              'training_max_lag': training.max_lag, 'timing_gain': config.timing_gain,
+              'letters': letters,
               'seconds': round(time.perf_counter() - start, 1)}
     path = args.out / 'novice_population.json'
     write_text_atomically(path, json.dumps(result, indent=2) + '\n')

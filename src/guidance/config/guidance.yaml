@@ -16,6 +16,8 @@ guidance:
     stale_timeout: 0.1        # s
     max_extrapolation: 0.02   # s
     interpolation_delay: 0.01 # s
+    timing_gain: 0.0          # 1/s per s of lag, 0..50; 0 = time-indexed centre (the paper's)
+    max_lag: 0.0              # s, 0..0.5: longest wait of the centre behind the skill stream
     passivity: true
     max_damping: 5.0          # N s/m
     servo_rate: 1000.0        # Hz

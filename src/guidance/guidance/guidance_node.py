@@ -58,6 +58,9 @@ _FLOAT_PARAMS = {
     'stale_timeout': (0.1, 0.01, 0.1, 'Inputs older than this are stale (s).'),
     'max_extrapolation': (0.02, 0.0, 0.05, 'Longest extrapolation of pose or setpoint (s).'),
     'interpolation_delay': (0.01, 0.0, 0.05, 'Render the setpoint path this late (s).'),
+    'timing_gain': (0.0, 0.0, 50.0, 'Rate (1/s per s of lag) at which the centre waits for a '
+                    'stylus that lags along the path (guidance.timing); 0 = time-indexed.'),
+    'max_lag': (0.0, 0.0, 0.5, 'Longest the centre may wait behind the skill stream (s).'),
     'max_damping': (5.0, 0.0, 20.0, 'Cap of the passivity controller damping (N s/m).'),
     'servo_rate': (1000.0, 100.0, 2000.0, 'Servo loop rate (Hz).'),
     'publish_rate': (250.0, 10.0, 1000.0, 'Rate of /omni/force messages (Hz).'),
@@ -236,7 +239,8 @@ class GuidanceNode(Node):
                        rejected_inputs=self.renderer.rejected_inputs,
                        rejected_forces=self.renderer.safety.rejected,
                        passivity_energy=self.renderer.passivity.energy,
-                       passivity_dissipated=self.renderer.passivity.dissipated)
+                       passivity_dissipated=self.renderer.passivity.dissipated,
+                       timing_lag=self.renderer.timing.lag)
         return summary
 
     def _publish_stats(self) -> None:

@@ -14,7 +14,7 @@ of omni_device's ``learning_rate``), and the next trial starts from it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,9 +35,20 @@ SETPOINT_RATE = 100.0
 #: 1000 N/m a 13 mm pen-lift offset against the grip leaves it 0.96 mm off, at 700 N/m 1.3 mm,
 #: above the 1 mm z threshold), but with the force 7 ms late it oscillates where 700 N/m does
 #: not (in one CI run of three the node graph's guided '3' did, at 0.57 m/s, on a host that may
-#: have been slowed).
+#: have been slowed). The centre waits up to 0.1 s for a novice that lags along the path
+#: (guidance.timing): over novices 0-7 guided along the expert's second demo the mean LCSS
+#: rose from 90.8 / 94.2 / 87.3 % to 94.6 / 96.5 / 90.3 % on '3' / 'b' / 'ML'. A longer wait
+#: exceeds the protocol's time window on the short letters (5 % of '3': 0.145 s): at 0.2 s the
+#: main job's novice, guided along the expert's recording, wrote '3' at 90.3 % instead of 96.9.
 TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_in=0.1,
-                              interpolation_delay=0.0, passivity=True)
+                              interpolation_delay=0.0, passivity=True, timing_gain=5.0,
+                              max_lag=0.1)
+#: The field of the learning over trials: time-indexed, as the paper's. A novice learns the
+#: timing it feels, and a centre that waits for it teaches its own timing back: over novices
+#: 0-7 (scripts/novice_population.py) the unguided writing after the first guided trial fell
+#: from 88.4 / 86.2 / 79.5 % to 83.8 / 80.2 / 73.2 % with TRIAL_CONFIG's wait, and after the
+#: third 'ML' from 88.4 to 82.6 %.
+TRAINING_CONFIG = replace(TRIAL_CONFIG, timing_gain=0.0, max_lag=0.0)
 
 
 @dataclass(frozen=True)
@@ -105,7 +116,7 @@ def novice_trial(text: str, seed: int = 0, target: Trajectory | None = None,
 
 
 def training_session(text: str, target: Trajectory, trials: int = 5, alpha: float = 0.5,
-                     seed: int = 0, config: RendererConfig = TRIAL_CONFIG,
+                     seed: int = 0, config: RendererConfig = TRAINING_CONFIG,
                      ) -> dict[str, list[TrialRecord]]:
     """Alternate unguided and guided trials; the novice learns (rate ``alpha``) from the guided.
 

@@ -15,6 +15,7 @@ import numpy as np
 from guidance.fields import CentringField, GuidanceField
 from guidance.passivity import PassivityObserver
 from guidance.safety import ForceLimiter, Ramp, SafetyChain, Watchdog
+from guidance.timing import AdaptiveTiming
 
 MODES = ('active', 'passive', 'off')
 #: Inputs beyond these magnitudes are physically impossible for a desktop device: dropped.
@@ -48,6 +49,8 @@ class RendererConfig:
     stale_timeout: float = 0.1
     max_extrapolation: float = 0.02
     interpolation_delay: float = 0.01
+    timing_gain: float = 0.0
+    max_lag: float = 0.0
     passivity: bool = True
     max_damping: float = 5.0
 
@@ -84,6 +87,7 @@ class ForceRenderer:
             self.safety = SafetyChain(limiter, Ramp(c.ramp_in, c.ramp_out))
             self.watchdog = Watchdog(c.stale_timeout)
             self.passivity = PassivityObserver(max_damping=c.max_damping)
+            self.timing = AdaptiveTiming(c.timing_gain, c.max_lag)
             if self._device is not None:
                 self.watchdog.feed('device', self._device[0])
 
@@ -111,6 +115,7 @@ class ForceRenderer:
             stale_gap = t - self.guidance.last_setpoint_time > self.config.stale_timeout
             if stale_gap and self.guidance.has_setpoints:
                 self.guidance.clear()  # a new run of the skill: do not bridge the gap
+                self.timing.reset()
             ok = self.guidance.add_setpoint(t, pos, vel)
             if ok:
                 self.watchdog.feed('setpoint', t)
@@ -136,7 +141,9 @@ class ForceRenderer:
                 ahead = min(max(now - t_dev, 0.0), c.max_extrapolation)
                 self.position = pos + vel * ahead
                 if c.mode == 'active' and self.guidance.has_setpoints:
-                    raw = self.guidance.force(now - c.interpolation_delay, self.position, vel)
+                    at = self.timing.advance(now - c.interpolation_delay, self.position,
+                                             self.guidance.centre)
+                    raw = self.guidance.force(at, self.position, vel)
                 elif c.mode == 'passive':
                     raw = self.centring.force(dt, self.position, vel)
             if c.passivity and enabled:
@@ -146,12 +153,3 @@ class ForceRenderer:
                 self.passivity.record_applied(force)
             self.force = force
             return force
-
-    def centre(self, now: float) -> np.ndarray | None:
-        """Return the current field centre (device frame), or None."""
-        with self._lock:
-            if self.config.mode == 'active' and self.guidance.has_setpoints:
-                return self.guidance.centre(now - self.config.interpolation_delay)[0]
-            if self.config.mode == 'passive':
-                return self.centring.centre
-            return None

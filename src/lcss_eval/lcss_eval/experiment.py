@@ -631,8 +631,10 @@ class Experiment:
         """Learning over trials: guided by ``skill``, then unguided, ``--training-trials`` times.
 
         One novice device learns throughout (:data:`TRAINING_RATE`); its first guided trial is
-        that of a fresh novice, as in :meth:`run_novice`.
+        that of a fresh novice, as in :meth:`run_novice`, but the field is time-indexed
+        (:func:`timing_params`).
         """
+        self.graph.set_params('guidance', timing_params(training=True))
         self.start_novice_device(letter, TRAINING_RATE)
         trials = []
         for number in range(1, self.args.training_trials + 1):
@@ -716,6 +718,17 @@ def loop_priorities(haptic_priority: int) -> dict[str, int]:
     return {exe: max(1, haptic_priority - below) for exe, below in BELOW_HAPTIC_LOOP.items()}
 
 
+def timing_params(training: bool = False) -> dict:
+    """Return guidance_node's timing of the guided trials or (``training``) of the learning.
+
+    They are those of guidance.novice_trial's TRIAL_CONFIG and TRAINING_CONFIG (time-indexed).
+    """
+    from guidance.novice_trial import TRAINING_CONFIG, TRIAL_CONFIG
+
+    config = TRAINING_CONFIG if training else TRIAL_CONFIG
+    return {'timing_gain': config.timing_gain, 'max_lag': config.max_lag}
+
+
 def guidance_params(priority: int = 0) -> dict:
     """guidance_node parameters of the novice study: the gains of guidance.novice_trial.
 
@@ -726,7 +739,7 @@ def guidance_params(priority: int = 0) -> dict:
 
     return {'mode': 'active', 'stiffness': TRIAL_CONFIG.stiffness,
             'damping': TRIAL_CONFIG.damping, 'ramp_in': TRIAL_CONFIG.ramp_in,
-            'publish_rate': DEVICE_RATE_HZ,
+            **timing_params(), 'publish_rate': DEVICE_RATE_HZ,
             'servo_priority': priority + SERVO_PRIORITY_ABOVE if priority else 0}
 
 

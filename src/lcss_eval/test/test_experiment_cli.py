@@ -11,6 +11,7 @@ from lcss_eval.experiment import (
     haptic_loop_priority,
     loop_priorities,
     parse_args,
+    timing_params,
 )
 
 
@@ -27,6 +28,9 @@ def test_arguments_and_parameter_rendering():
     # guidance's servo thread runs above the rest of the haptic loop, or not real-time at all
     assert guidance_params(40)['servo_priority'] == 50
     assert guidance_params(0)['servo_priority'] == 0
+    # the guided trials' centre waits for a lagging novice; the learning's is time-indexed
+    assert (guidance_params()['timing_gain'], guidance_params()['max_lag']) == (5.0, 0.1)
+    assert timing_params(training=True) == {'timing_gain': 0.0, 'max_lag': 0.0}
 
 
 def test_the_report_says_how_the_haptic_loop_was_scheduled():
