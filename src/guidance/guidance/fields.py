@@ -13,6 +13,11 @@ What differs is where the centre comes from:
   sequence of learned points (100 Hz setpoints) mapped into device space, interpolated at the
   servo rate with cubic Hermite segments (positions and velocities of the setpoints), and
   extrapolated along the last setpoint velocity for at most ``max_extrapolation`` seconds.
+- :class:`LeakyIntegral` (optional, with the guidance field): a leaky integral of the error
+  ``c - x``, a lag compensator. It stiffens the field below ``1 / leak`` rad/s only (DC
+  stiffness ``K + gain * leak``), where a steady pull of the hand would otherwise leave the
+  stylus ``K_hand / (K + K_hand)`` of its offset off the path, and leaves the stiffness near
+  the stylus's resonance, which sets the loop's delay margin, at ``K``.
 - :class:`CentringField` (passive centring during teleoperation): a weak potential whose centre
   follows the hand through a first-order lag, so it supports the hand (resists jerks and
   tremor, holds the stylus where it was left) without pulling it anywhere. This is the only
@@ -175,6 +180,34 @@ class GuidanceField:
         centre, centre_vel = self.centre(t)
         return spring_damper(centre, centre_vel, pos, vel, self.stiffness, self.damping,
                              self.deadband)
+
+
+class LeakyIntegral:
+    """Force ``I`` with ``dI/dt = gain * e - I / leak``, its norm held to ``limit`` N."""
+
+    def __init__(self, gain: float = 0.0, leak: float = 0.5, limit: float = 1.5) -> None:
+        if not (gain >= 0.0 and leak > 0.0 and limit >= 0.0):
+            raise ValueError(f'gain and limit must be >= 0 and leak > 0, got {gain}, {leak}, '
+                             f'{limit}')
+        self.gain, self.leak, self.limit = float(gain), float(leak), float(limit)
+        self.force = np.zeros(3)
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the integral acts at all."""
+        return self.gain > 0.0 and self.limit > 0.0
+
+    def reset(self) -> None:
+        """Forget the integral (stale inputs, a new run of the skill)."""
+        self.force = np.zeros(3)
+
+    def step(self, error: np.ndarray, dt: float) -> np.ndarray:
+        """Integrate the error ``c - x`` (m) over ``dt`` s; the integral force (N)."""
+        decay = np.exp(-max(dt, 0.0) / self.leak)
+        force = decay * self.force + (1.0 - decay) * self.leak * self.gain * np.asarray(error)
+        norm = float(np.linalg.norm(force))
+        self.force = force * (self.limit / norm) if norm > self.limit else force
+        return self.force
 
 
 class CentringField:

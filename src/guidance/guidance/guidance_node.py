@@ -61,6 +61,10 @@ _FLOAT_PARAMS = {
     'timing_gain': (0.0, 0.0, 50.0, 'Rate (1/s per s of lag) at which the centre waits for a '
                     'stylus that lags along the path (guidance.timing); 0 = time-indexed.'),
     'max_lag': (0.0, 0.0, 0.5, 'Longest the centre may wait behind the skill stream (s).'),
+    'integral_gain': (0.0, 0.0, 10000.0, 'Leaky integral of the guidance error, N/(m s): '
+                      'stiffer below 1/integral_leak rad/s only (guidance.fields); 0 = off.'),
+    'integral_leak': (0.5, 0.05, 5.0, 'Leak time constant of the integral (s).'),
+    'integral_limit': (1.5, 0.0, 3.3, 'Largest integral force (N).'),
     'max_damping': (5.0, 0.0, 20.0, 'Cap of the passivity controller damping (N s/m).'),
     'servo_rate': (1000.0, 100.0, 2000.0, 'Servo loop rate (Hz).'),
     'publish_rate': (250.0, 10.0, 1000.0, 'Rate of /omni/force messages (Hz).'),

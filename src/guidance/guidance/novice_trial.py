@@ -40,9 +40,14 @@ SETPOINT_RATE = 100.0
 #: rose from 90.8 / 94.2 / 87.3 % to 94.6 / 96.5 / 90.3 % on '3' / 'b' / 'ML'. A longer wait
 #: exceeds the protocol's time window on the short letters (5 % of '3': 0.145 s): at 0.2 s the
 #: main job's novice, guided along the expert's recording, wrote '3' at 90.3 % instead of 96.9.
+#: A leaky integral of the error (3500 N/(m s), leak 0.5 s, at most 1.5 N; guidance.fields)
+#: stiffens the field to 2450 N/m below 2 rad/s only, where the grip's steady pull left the
+#: stylus 1.3-1.6 mm off a pen lift: over the same novices 94.6 / 96.5 / 90.3 -> 95.6 / 96.5 /
+#: 93.8 %, and their unguided writing after three (time-indexed) trials 94.1 / 94.8 / 88.4 ->
+#: 94.4 / 95.3 / 90.6 %.
 TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_in=0.1,
                               interpolation_delay=0.0, passivity=True, timing_gain=5.0,
-                              max_lag=0.1)
+                              max_lag=0.1, integral_gain=3500.0)
 #: The field of the learning over trials: time-indexed, as the paper's. A novice learns the
 #: timing it feels, and a centre that waits for it teaches its own timing back: over novices
 #: 0-7 (scripts/novice_population.py) the unguided writing after the first guided trial fell

@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-from guidance.fields import CentringField, GuidanceField
+from guidance.fields import CentringField, GuidanceField, LeakyIntegral
 from guidance.passivity import PassivityObserver
 from guidance.safety import ForceLimiter, Ramp, SafetyChain, Watchdog
 from guidance.timing import AdaptiveTiming
@@ -51,6 +51,9 @@ class RendererConfig:
     interpolation_delay: float = 0.01
     timing_gain: float = 0.0
     max_lag: float = 0.0
+    integral_gain: float = 0.0
+    integral_leak: float = 0.5
+    integral_limit: float = 1.5
     passivity: bool = True
     max_damping: float = 5.0
 
@@ -88,6 +91,7 @@ class ForceRenderer:
             self.watchdog = Watchdog(c.stale_timeout)
             self.passivity = PassivityObserver(max_damping=c.max_damping)
             self.timing = AdaptiveTiming(c.timing_gain, c.max_lag)
+            self.integral = LeakyIntegral(c.integral_gain, c.integral_leak, c.integral_limit)
             if self._device is not None:
                 self.watchdog.feed('device', self._device[0])
 
@@ -116,6 +120,7 @@ class ForceRenderer:
             if stale_gap and self.guidance.has_setpoints:
                 self.guidance.clear()  # a new run of the skill: do not bridge the gap
                 self.timing.reset()
+                self.integral.reset()
             ok = self.guidance.add_setpoint(t, pos, vel)
             if ok:
                 self.watchdog.feed('setpoint', t)
@@ -144,6 +149,11 @@ class ForceRenderer:
                     at = self.timing.advance(now - c.interpolation_delay, self.position,
                                              self.guidance.centre)
                     raw = self.guidance.force(at, self.position, vel)
+                    if self.integral.enabled and enabled:
+                        error = self.guidance.centre(at)[0] - self.position
+                        raw = raw + self.integral.step(error, dt)
+                    else:
+                        self.integral.reset()
                 elif c.mode == 'passive':
                     raw = self.centring.force(dt, self.position, vel)
             if c.passivity and enabled:

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from guidance.fields import CentringField, GuidanceField, spring_damper
+from guidance.fields import CentringField, GuidanceField, LeakyIntegral, spring_damper
+from guidance.renderer import ForceRenderer, RendererConfig
 
 
 def test_spring_damper_form_and_deadband():
@@ -97,3 +98,41 @@ def test_guidance_figure_speed_classes_and_png(tmp_path):
     data = out.read_bytes()
     assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
     assert [p.name for p in tmp_path.iterdir()] == ['f.png']  # no temporary left behind
+
+
+def test_leaky_integral_steady_state_step_response_and_limit():
+    integral = LeakyIntegral(gain=3500.0, leak=0.5, limit=1.5)
+    error = np.array([0.0, 0.0, 0.0002])
+    for _ in range(500):  # 0.5 s of 1 ms steps: one leak time constant, exactly
+        force = integral.step(error, 0.001)
+    np.testing.assert_allclose(force, 3500.0 * 0.5 * error * (1.0 - np.exp(-1.0)), rtol=1e-9)
+    for _ in range(10000):  # steady state: the DC stiffness is gain * leak
+        force = integral.step(error, 0.001)
+    np.testing.assert_allclose(force, [0.0, 0.0, 0.35], rtol=1e-6)
+    for _ in range(5000):  # a large error: the norm stops at the limit, direction kept
+        force = integral.step(np.array([0.003, 0.004, 0.0]), 0.001)
+    np.testing.assert_allclose(force, [0.9, 1.2, 0.0], atol=1e-9)
+    integral.reset()
+    np.testing.assert_array_equal(integral.force, np.zeros(3))
+    assert not LeakyIntegral(0.0).enabled and not LeakyIntegral(10.0, limit=0.0).enabled
+    for args in ((-1.0, 0.5, 1.0), (1.0, 0.0, 1.0), (1.0, 0.5, -1.0)):
+        with pytest.raises(ValueError):
+            LeakyIntegral(*args)
+
+
+def test_renderer_integral_removes_a_steady_offset_and_resets_when_stale():
+    config = RendererConfig(stiffness=100.0, damping=0.0, ramp_in=0.0, passivity=False,
+                            interpolation_delay=0.0, integral_gain=400.0, integral_leak=0.5,
+                            integral_limit=1.5)
+    renderer = ForceRenderer(config)
+    for k in range(3000):  # a resting setpoint 5 mm away in x, the stylus held still
+        now = k * 0.001
+        if k % 10 == 0:
+            renderer.update_setpoint(now, np.array([0.005, 0.0, 0.0]), np.zeros(3))
+        renderer.update_device(now, np.zeros(3), np.zeros(3))
+        force = renderer.tick(now, 0.001)
+    # spring 100 N/m x 5 mm plus the integral's 400 x 0.5 x 5 mm, 2.999 s = 6 leak times in
+    assert force[0] == pytest.approx(0.5 + 1.0 * (1.0 - np.exp(-2.999 / 0.5)), abs=2e-3)
+    assert renderer.integral.force[0] > 0.99
+    renderer.tick(3.5, 0.001)  # the setpoints went stale: no force, the integral forgotten
+    np.testing.assert_array_equal(renderer.integral.force, np.zeros(3))

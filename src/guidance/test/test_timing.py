@@ -114,3 +114,4 @@ def test_renderer_waits_for_a_resting_stylus_and_a_new_run_restarts_the_timing()
     timed.update_device(2.0, np.zeros(3), np.zeros(3))
     timed.tick(2.0, 0.001)
     assert timed.timing.lag == 0.0
+

@@ -739,6 +739,9 @@ def guidance_params(priority: int = 0) -> dict:
 
     return {'mode': 'active', 'stiffness': TRIAL_CONFIG.stiffness,
             'damping': TRIAL_CONFIG.damping, 'ramp_in': TRIAL_CONFIG.ramp_in,
+            'integral_gain': TRIAL_CONFIG.integral_gain,
+            'integral_leak': TRIAL_CONFIG.integral_leak,
+            'integral_limit': TRIAL_CONFIG.integral_limit,
             **timing_params(), 'publish_rate': DEVICE_RATE_HZ,
             'servo_priority': priority + SERVO_PRIORITY_ABOVE if priority else 0}
 

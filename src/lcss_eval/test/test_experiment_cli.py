@@ -31,6 +31,7 @@ def test_arguments_and_parameter_rendering():
     # the guided trials' centre waits for a lagging novice; the learning's is time-indexed
     assert (guidance_params()['timing_gain'], guidance_params()['max_lag']) == (5.0, 0.1)
     assert timing_params(training=True) == {'timing_gain': 0.0, 'max_lag': 0.0}
+    assert guidance_params()['integral_gain'] == 3500.0
 
 
 def test_the_report_says_how_the_haptic_loop_was_scheduled():
