@@ -94,10 +94,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error('--novices and --trials must be at least 1')
     if not 0.0 <= args.rate <= 1.0:
         parser.error('--rate must be in [0, 1]')
-    if not (0.0 <= args.max_lag <= 0.5 and 0.0 <= args.training_max_lag <= 0.5):
-        parser.error('--max-lag and --training-max-lag must be in [0, 0.5] s')
-    config, training = (dataclasses.replace(TRIAL_CONFIG, max_lag=lag)
-                        for lag in (args.max_lag, args.training_max_lag))
+    if not (0.0 <= args.max_lag <= 0.1 and 0.0 <= args.training_max_lag <= 0.1):
+        parser.error("--max-lag and --training-max-lag must be in [0, 0.1] s (guidance's range)")
+    config = dataclasses.replace(TRIAL_CONFIG, max_lag=args.max_lag)
+    training = dataclasses.replace(TRAINING_CONFIG, max_lag=args.training_max_lag,
+                                   timing_gain=TRIAL_CONFIG.timing_gain)
     start = time.perf_counter()
     letters = {text: letter_population(text, args.novices, args.trials, args.rate, config,
                                        training) for text in args.letters}
@@ -123,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {'novices': args.novices, 'trials': args.trials, 'stiffness': config.stiffness,
               'force_limit': config.force_limit, 'max_lag': config.max_lag,
               'training_max_lag': training.max_lag, 'timing_gain': config.timing_gain,
+              'integral_gain': config.integral_gain,
               'letters': letters,
               'seconds': round(time.perf_counter() - start, 1)}
     path = args.out / 'novice_population.json'

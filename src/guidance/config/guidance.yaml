@@ -16,8 +16,8 @@ guidance:
     stale_timeout: 0.1        # s
     max_extrapolation: 0.02   # s
     interpolation_delay: 0.01 # s
-    timing_gain: 0.0          # 1/s per s of lag, 0..50; 0 = time-indexed centre (the paper's)
-    max_lag: 0.0              # s, 0..0.5: longest wait of the centre behind the skill stream
+    timing_gain: 0.0          # 1/s, 0..50; 0 = time-indexed centre (the paper's)
+    max_lag: 0.0              # s, 0..0.1: longest wait of the centre behind the skill stream
     integral_gain: 0.0        # N/(m s), 0..10000: leaky integral of the error c - x; 0 = off
     integral_leak: 0.5        # s, 0.05..5 (DC stiffness: stiffness + integral_gain * leak)
     integral_limit: 1.5       # N, 0..3.3

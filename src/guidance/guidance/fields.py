@@ -27,6 +27,7 @@ What differs is where the centre comes from:
 from __future__ import annotations
 
 from collections import deque
+import math
 
 import numpy as np
 
@@ -41,12 +42,17 @@ def spring_damper(
     deadband: float = 0.0,
 ) -> np.ndarray:
     """Force ``K db(c - x) + B (c_dot - x_dot)`` of the module docstring (N, shape (3,))."""
-    error = np.asarray(centre, dtype=float) - np.asarray(pos, dtype=float)
-    if deadband > 0.0:
-        dist = float(np.linalg.norm(error))
-        error = error * (max(0.0, dist - deadband) / dist) if dist > 0.0 else error
+    error = deadbanded(np.asarray(centre, dtype=float) - np.asarray(pos, dtype=float), deadband)
     rel_vel = np.asarray(centre_vel, dtype=float) - np.asarray(vel, dtype=float)
     return stiffness * error + damping * rel_vel
+
+
+def deadbanded(error: np.ndarray, deadband: float) -> np.ndarray:
+    """``db(e)`` of the module docstring: the error shortened by ``deadband`` m (not below 0)."""
+    if deadband <= 0.0:
+        return error
+    dist = float(np.linalg.norm(error))
+    return error * (max(0.0, dist - deadband) / dist) if dist > 0.0 else error
 
 
 def _check_gains(stiffness: float, damping: float, deadband: float) -> None:
@@ -186,7 +192,7 @@ class LeakyIntegral:
     """Force ``I`` with ``dI/dt = gain * e - I / leak``, its norm held to ``limit`` N."""
 
     def __init__(self, gain: float = 0.0, leak: float = 0.5, limit: float = 1.5) -> None:
-        if not (gain >= 0.0 and leak > 0.0 and limit >= 0.0):
+        if not (0.0 <= gain < math.inf and 0.0 < leak < math.inf and 0.0 <= limit < math.inf):
             raise ValueError(f'gain and limit must be >= 0 and leak > 0, got {gain}, {leak}, '
                              f'{limit}')
         self.gain, self.leak, self.limit = float(gain), float(leak), float(limit)
@@ -206,6 +212,8 @@ class LeakyIntegral:
         decay = np.exp(-max(dt, 0.0) / self.leak)
         force = decay * self.force + (1.0 - decay) * self.leak * self.gain * np.asarray(error)
         norm = float(np.linalg.norm(force))
+        if not math.isfinite(norm):  # a non-finite error must not stay in the integral
+            force, norm = np.zeros(3), 0.0
         self.force = force * (self.limit / norm) if norm > self.limit else force
         return self.force
 

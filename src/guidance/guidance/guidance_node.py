@@ -58,9 +58,11 @@ _FLOAT_PARAMS = {
     'stale_timeout': (0.1, 0.01, 0.1, 'Inputs older than this are stale (s).'),
     'max_extrapolation': (0.02, 0.0, 0.05, 'Longest extrapolation of pose or setpoint (s).'),
     'interpolation_delay': (0.01, 0.0, 0.05, 'Render the setpoint path this late (s).'),
-    'timing_gain': (0.0, 0.0, 50.0, 'Rate (1/s per s of lag) at which the centre waits for a '
-                    'stylus that lags along the path (guidance.timing); 0 = time-indexed.'),
-    'max_lag': (0.0, 0.0, 0.5, 'Longest the centre may wait behind the skill stream (s).'),
+    'timing_gain': (0.0, 0.0, 50.0, 'Gain (1/s) by which the centre slows for a stylus '
+                    'that lags along the path: rate 1 - gain x lag (guidance.timing); 0 = '
+                    'time-indexed.'),
+    # at most the stale timeout's bound: the letter's end is rendered before the force ramps out
+    'max_lag': (0.0, 0.0, 0.1, 'Longest the centre may wait behind the skill stream (s).'),
     'integral_gain': (0.0, 0.0, 10000.0, 'Leaky integral of the guidance error, N/(m s): '
                       'stiffer below 1/integral_leak rad/s only (guidance.fields); 0 = off.'),
     'integral_leak': (0.5, 0.05, 5.0, 'Leak time constant of the integral (s).'),

@@ -47,7 +47,8 @@ SETPOINT_RATE = 100.0
 #: 94.4 / 95.3 / 90.6 %.
 TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_in=0.1,
                               interpolation_delay=0.0, passivity=True, timing_gain=5.0,
-                              max_lag=0.1, integral_gain=3500.0)
+                              max_lag=0.1, integral_gain=3500.0, integral_leak=0.5,
+                              integral_limit=1.5)
 #: The field of the learning over trials: time-indexed, as the paper's. A novice learns the
 #: timing it feels, and a centre that waits for it teaches its own timing back: over novices
 #: 0-7 (scripts/novice_population.py) the unguided writing after the first guided trial fell

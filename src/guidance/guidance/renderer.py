@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-from guidance.fields import CentringField, GuidanceField, LeakyIntegral
+from guidance.fields import CentringField, GuidanceField, LeakyIntegral, deadbanded
 from guidance.passivity import PassivityObserver
 from guidance.safety import ForceLimiter, Ramp, SafetyChain, Watchdog
 from guidance.timing import AdaptiveTiming
@@ -146,11 +146,15 @@ class ForceRenderer:
                 ahead = min(max(now - t_dev, 0.0), c.max_extrapolation)
                 self.position = pos + vel * ahead
                 if c.mode == 'active' and self.guidance.has_setpoints:
-                    at = self.timing.advance(now - c.interpolation_delay, self.position,
-                                             self.guidance.centre)
+                    at = now - c.interpolation_delay
+                    if enabled:  # stale inputs: neither the wait nor the integral goes on
+                        at = self.timing.advance(at, self.position, self.guidance.centre)
+                    else:
+                        self.timing.reset()
                     raw = self.guidance.force(at, self.position, vel)
                     if self.integral.enabled and enabled:
-                        error = self.guidance.centre(at)[0] - self.position
+                        error = deadbanded(self.guidance.centre(at)[0] - self.position,
+                                           c.deadband)
                         raw = raw + self.integral.step(error, dt)
                     else:
                         self.integral.reset()

@@ -21,6 +21,7 @@ centre keeps time. ``gain`` or ``max_lag`` 0: ``s = t``, the paper's field.
 from __future__ import annotations
 
 from collections.abc import Callable
+import math
 
 import numpy as np
 
@@ -35,7 +36,8 @@ class AdaptiveTiming:
 
     def __init__(self, gain: float = 0.0, max_lag: float = 0.0,
                  min_speed: float = 0.005) -> None:
-        if not (gain >= 0.0 and max_lag >= 0.0 and min_speed > 0.0):
+        if not (0.0 <= gain < math.inf and 0.0 <= max_lag < math.inf
+                and 0.0 < min_speed < math.inf):
             raise ValueError(f'gain and max_lag must be >= 0 and min_speed > 0, got {gain}, '
                              f'{max_lag}, {min_speed}')
         self.gain = float(gain)
@@ -61,7 +63,7 @@ class AdaptiveTiming:
         ``centre(s)`` returns the centre's position and velocity at setpoint time ``s``. The
         phase moves by the stream time passed since the last call (a late tick loses none).
         """
-        if not self.enabled:
+        if not self.enabled or not math.isfinite(t):
             return t
         dt, self._stream_time = t - self._stream_time, t
         if self._time is None:

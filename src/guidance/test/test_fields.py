@@ -115,9 +115,12 @@ def test_leaky_integral_steady_state_step_response_and_limit():
     integral.reset()
     np.testing.assert_array_equal(integral.force, np.zeros(3))
     assert not LeakyIntegral(0.0).enabled and not LeakyIntegral(10.0, limit=0.0).enabled
-    for args in ((-1.0, 0.5, 1.0), (1.0, 0.0, 1.0), (1.0, 0.5, -1.0)):
+    for args in ((-1.0, 0.5, 1.0), (1.0, 0.0, 1.0), (1.0, 0.5, -1.0), (1.0, np.inf, 1.0),
+                 (np.inf, 0.5, 1.0), (np.nan, 0.5, 1.0)):
         with pytest.raises(ValueError):
             LeakyIntegral(*args)
+    integral.step(np.array([np.nan, 0.0, 0.0]), 0.001)  # a bad error does not stay in it
+    np.testing.assert_array_equal(integral.force, np.zeros(3))
 
 
 def test_renderer_integral_removes_a_steady_offset_and_resets_when_stale():
@@ -134,5 +137,8 @@ def test_renderer_integral_removes_a_steady_offset_and_resets_when_stale():
     # spring 100 N/m x 5 mm plus the integral's 400 x 0.5 x 5 mm, 2.999 s = 6 leak times in
     assert force[0] == pytest.approx(0.5 + 1.0 * (1.0 - np.exp(-2.999 / 0.5)), abs=2e-3)
     assert renderer.integral.force[0] > 0.99
-    renderer.tick(3.5, 0.001)  # the setpoints went stale: no force, the integral forgotten
+    for k in range(3500, 3530):  # the setpoints go stale, the device streams on
+        renderer.update_device(k * 0.001, np.zeros(3), np.zeros(3))
+        force = renderer.tick(k * 0.001, 0.001)
     np.testing.assert_array_equal(renderer.integral.force, np.zeros(3))
+    np.testing.assert_array_equal(force, np.zeros(3))

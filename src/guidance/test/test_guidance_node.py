@@ -126,8 +126,9 @@ def test_runtime_parameters_ranges_and_mode_switch(ros_graph):
 
     assert ros_graph.set_parameter('guidance', 'stiffness', 250.0).successful
     ros_graph.wait_until(lambda: abs(_norm(forces[-1]) - 2.5) < 0.05, 20.0, '2.5 N force')
-    # the centre's adaptive timing is live; a resting target keeps the stream's time
-    assert not ros_graph.set_parameter('guidance', 'max_lag', 0.9).successful
+    # the centre's adaptive timing is live and ranged; a resting target keeps the stream's time
+    assert not ros_graph.set_parameter('guidance', 'max_lag', 0.2).successful
+    assert not ros_graph.set_parameter('guidance', 'integral_gain', 20000.0).successful
     assert ros_graph.set_parameter('guidance', 'timing_gain', 5.0).successful
     assert ros_graph.set_parameter('guidance', 'max_lag', 0.1).successful
     changed = len(forces)

@@ -30,14 +30,17 @@ def test_limiter_never_exceeds_peak(force, peak, gain_steps):
     samples=st.lists(st.tuples(vec, vec, vec, vec), min_size=1, max_size=30),
     stiffness=st.floats(0.0, 1000.0), damping=st.floats(0.0, 10.0),
     mode=st.sampled_from(['active', 'passive', 'off']),
-    timing_gain=st.floats(0.0, 50.0), max_lag=st.floats(0.0, 0.5),
+    timing_gain=st.floats(0.0, 50.0), max_lag=st.floats(0.0, 0.1),
+    integral=st.tuples(st.floats(0.0, 10000.0), st.floats(0.05, 5.0), st.floats(0.0, 3.3)),
 )
 def test_renderer_output_never_exceeds_limit(samples, stiffness, damping, mode, timing_gain,
-                                             max_lag):
+                                             max_lag, integral):
     """Random (NaN, inf, huge) poses, velocities and setpoints: the force stays bounded."""
     renderer = ForceRenderer(RendererConfig(mode=mode, stiffness=stiffness, damping=damping,
                                             force_limit=3.3, ramp_in=0.0,
-                                            timing_gain=timing_gain, max_lag=max_lag))
+                                            timing_gain=timing_gain, max_lag=max_lag,
+                                            integral_gain=integral[0], integral_leak=integral[1],
+                                            integral_limit=integral[2]))
     t = 100.0
     for pos, vel, target, target_vel in samples:
         renderer.update_device(t, np.array(pos), np.array(vel))

@@ -76,7 +76,8 @@ def test_a_slow_path_keeps_time_and_a_late_tick_loses_none():
     np.testing.assert_allclose(field, np.arange(0.0, 0.5, 0.001), atol=1e-12)
     timing = AdaptiveTiming(5.0, 0.2)
     timing.advance(0.0, np.zeros(3), straight)
-    assert timing.advance(0.05, straight(0.05)[0], straight) == pytest.approx(0.05)
+    # the stylus on the centre it had: rate 1 over the whole 50 ms since the last tick
+    assert timing.advance(0.05, np.zeros(3), straight) == pytest.approx(0.05)
 
 
 def test_reset_restarts_at_the_stream_time_and_bad_arguments_are_refused():
@@ -108,10 +109,17 @@ def test_renderer_waits_for_a_resting_stylus_and_a_new_run_restarts_the_timing()
     # K (c - x): the centre at 0.599 - 0.2 s against 0.599 s of the stream
     assert timed_force[0] == pytest.approx(50.0 * SPEED * 0.399, rel=1e-6)
     assert indexed.force[0] == pytest.approx(50.0 * SPEED * 0.599, rel=1e-6)
+    # the device goes stale while the skill streams on: the wait is forgotten, no force
+    for k in range(600, 800):
+        now = k * 0.001
+        if k % 10 == 0:
+            timed.update_setpoint(now, straight(now)[0], straight(now)[1])
+        timed_force = timed.tick(now, 0.001)
+    assert timed.timing.lag == 0.0
+    np.testing.assert_array_equal(timed_force, np.zeros(3))
     # the skill starts again after a gap: the centre keeps the new run's time
     timed.update_setpoint(2.0, straight(0.0)[0], straight(0.0)[1])
     assert timed.timing.lag == 0.0
     timed.update_device(2.0, np.zeros(3), np.zeros(3))
     timed.tick(2.0, 0.001)
     assert timed.timing.lag == 0.0
-
