@@ -181,11 +181,16 @@ class GuidanceField:
 
     def force(self, t: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Guidance force on the stylus at ``t`` (zero when there is no setpoint)."""
+        return self.centre_and_force(t, pos, vel)[1]
+
+    def centre_and_force(self, t: float, pos: np.ndarray, vel: np.ndarray
+                         ) -> tuple[np.ndarray | None, np.ndarray]:
+        """Return the centre at ``t`` (None when there is no setpoint) and :meth:`force`."""
         if not self.has_setpoints:
-            return np.zeros(3)
+            return None, np.zeros(3)
         centre, centre_vel = self.centre(t)
-        return spring_damper(centre, centre_vel, pos, vel, self.stiffness, self.damping,
-                             self.deadband)
+        return centre, spring_damper(centre, centre_vel, pos, vel, self.stiffness,
+                                     self.damping, self.deadband)
 
 
 class LeakyIntegral:
@@ -209,7 +214,7 @@ class LeakyIntegral:
 
     def step(self, error: np.ndarray, dt: float) -> np.ndarray:
         """Integrate the error ``c - x`` (m) over ``dt`` s; the integral force (N)."""
-        decay = np.exp(-max(dt, 0.0) / self.leak)
+        decay = math.exp(-max(dt, 0.0) / self.leak)
         force = decay * self.force + (1.0 - decay) * self.leak * self.gain * np.asarray(error)
         norm = float(np.linalg.norm(force))
         if not math.isfinite(norm):  # a non-finite error must not stay in the integral

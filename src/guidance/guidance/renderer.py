@@ -147,17 +147,15 @@ class ForceRenderer:
                 self.position = pos + vel * ahead
                 if c.mode == 'active' and self.guidance.has_setpoints:
                     at = now - c.interpolation_delay
-                    if enabled:  # stale inputs: neither the wait nor the integral goes on
+                    if enabled:
                         at = self.timing.advance(at, self.position, self.guidance.centre)
-                    else:
+                    else:  # stale inputs: neither the wait nor the integral goes on
                         self.timing.reset()
-                    raw = self.guidance.force(at, self.position, vel)
-                    if self.integral.enabled and enabled:
-                        error = deadbanded(self.guidance.centre(at)[0] - self.position,
-                                           c.deadband)
-                        raw = raw + self.integral.step(error, dt)
-                    else:
                         self.integral.reset()
+                    centre, raw = self.guidance.centre_and_force(at, self.position, vel)
+                    if enabled and self.integral.enabled:
+                        error = deadbanded(centre - self.position, c.deadband)
+                        raw = raw + self.integral.step(error, dt)
                 elif c.mode == 'passive':
                     raw = self.centring.force(dt, self.position, vel)
             if c.passivity and enabled:

@@ -718,15 +718,27 @@ def loop_priorities(haptic_priority: int) -> dict[str, int]:
     return {exe: max(1, haptic_priority - below) for exe, below in BELOW_HAPTIC_LOOP.items()}
 
 
+#: guidance_node parameters the novice study takes from guidance.novice_trial's configs (the
+#: node's parameters bear the names of RendererConfig's fields): the field, and its timing,
+#: which differs between the guided trials and the learning over trials.
+FIELD_PARAMS = ('stiffness', 'damping', 'ramp_in', 'integral_gain', 'integral_leak',
+                'integral_limit')
+TIMING_PARAMS = ('timing_gain', 'max_lag')
+
+
+def _config_params(names: tuple[str, ...], training: bool = False) -> dict:
+    from guidance.novice_trial import TRAINING_CONFIG, TRIAL_CONFIG
+
+    config = TRAINING_CONFIG if training else TRIAL_CONFIG
+    return {name: getattr(config, name) for name in names}
+
+
 def timing_params(training: bool = False) -> dict:
     """Return guidance_node's timing of the guided trials or (``training``) of the learning.
 
     They are those of guidance.novice_trial's TRIAL_CONFIG and TRAINING_CONFIG (time-indexed).
     """
-    from guidance.novice_trial import TRAINING_CONFIG, TRIAL_CONFIG
-
-    config = TRAINING_CONFIG if training else TRIAL_CONFIG
-    return {'timing_gain': config.timing_gain, 'max_lag': config.max_lag}
+    return _config_params(TIMING_PARAMS, training)
 
 
 def guidance_params(priority: int = 0) -> dict:
@@ -735,14 +747,8 @@ def guidance_params(priority: int = 0) -> dict:
     Under SCHED_FIFO ``priority`` (> 0) the servo thread runs :data:`SERVO_PRIORITY_ABOVE`
     above the rest of the node.
     """
-    from guidance.novice_trial import TRIAL_CONFIG
-
-    return {'mode': 'active', 'stiffness': TRIAL_CONFIG.stiffness,
-            'damping': TRIAL_CONFIG.damping, 'ramp_in': TRIAL_CONFIG.ramp_in,
-            'integral_gain': TRIAL_CONFIG.integral_gain,
-            'integral_leak': TRIAL_CONFIG.integral_leak,
-            'integral_limit': TRIAL_CONFIG.integral_limit,
-            **timing_params(), 'publish_rate': DEVICE_RATE_HZ,
+    return {'mode': 'active', **_config_params(FIELD_PARAMS), **timing_params(),
+            'publish_rate': DEVICE_RATE_HZ,
             'servo_priority': priority + SERVO_PRIORITY_ABOVE if priority else 0}
 
 
