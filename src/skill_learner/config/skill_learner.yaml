@@ -13,4 +13,5 @@ skill_learner:
     seed: 0
     lead_compensation: true   # Smith predictor over the commands in flight
     previous_velocity: command  # command | measured (V_prev input)
+    lead_in: 0.0            # s the stream holds the start before the skill moves
     stale_timeout: 0.1

@@ -4,7 +4,9 @@ Services (std_srvs/Trigger, inputs are parameters): ``~/train`` reads ``bag_path
 ``data_root``), fits ``learner`` on a helper node's thread (the node keeps serving; progress
 on /skill/progress) and answers with a JSON summary or success=false and the reason; ``~/load``
 loads the stored model of ``skill``; ``~/start`` streams the skill from the live arm status
-(/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target; ``~/stop`` stops it.
+(/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target, after holding the start for
+``lead_in`` seconds (zero commands, the arm's pose as the target: a guided hand is led to the
+letter's start before the letter moves); ``~/stop`` stops it.
 /skill/state (latched JSON) says idle | training | running | finished | error and why.
 
 Each command answers one arm status (pose and twist of one stamp), as a controller that runs
@@ -68,6 +70,10 @@ class SkillLearnerNode(Node):
             self, 'previous_velocity', 'command', ['command', 'measured'],
             'V_prev input of the field: the last command sent (as in training and rollouts, '
             'where the motion is the command) or the measured /arm/ee_twist.')
+        ros_util.declare_float(
+            self, 'lead_in', 0.0, 0.0, 2.0,
+            'Seconds the stream holds the start before the skill moves: zero commands, the '
+            "arm's pose as /skill/target, so the guidance field leads a hand to the start.")
         self.stale_s = ros_util.declare_float(
             self, 'stale_timeout', ros_util.STALE_AFTER_S, 0.02, 1.0,
             'Arm status older than this (s) is stale: the stream stops.')
@@ -103,6 +109,7 @@ class SkillLearnerNode(Node):
         self.watchdog = None
         self._lead = True
         self._vprev_measured = False
+        self._lead_in = 0.0
         self.t_start = 0.0
         self._last_progress = 0.0
         self._publish_state('idle', 'no skill running')
@@ -289,6 +296,7 @@ class SkillLearnerNode(Node):
         # Read once per run: the 100 Hz tick does not look parameters up.
         self._lead = bool(self._param('lead_compensation'))
         self._vprev_measured = self._param('previous_velocity') == 'measured'
+        self._lead_in = float(self._param('lead_in'))
         self.t_start = self.get_clock().now().nanoseconds * 1e-9
         self._answered_ns = Time.from_msg(self.pose.header.stamp).nanoseconds
         # The stream itself follows the arm status; the watchdog only notices its loss.
@@ -296,6 +304,7 @@ class SkillLearnerNode(Node):
         self._publish_state('running', 'streaming the skill', **self.model_info)
         response.success = True
         response.message = json.dumps({'duration_s': self.policy.duration,
+                                       'lead_in_s': self._lead_in,
                                        'start': position_of(self.pose).tolist()})
         return response
 
@@ -322,7 +331,8 @@ class SkillLearnerNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        t = now.nanoseconds * 1e-9 - self.t_start
+        # The skill's time: negative during the lead-in, which holds the start.
+        t = now.nanoseconds * 1e-9 - self.t_start - self._lead_in
         if self.policy.finished(t):
             self._halt('finished', f'skill ended after {t:.2f} s')
             return
@@ -338,7 +348,7 @@ class SkillLearnerNode(Node):
             prev = linear_of(self.twist)
         else:
             prev = self._sent[-1][1] if self._sent else np.zeros(3)
-        vel = self.policy.step(pos, prev, t)
+        vel = self.policy.step(pos, prev, t) if t >= 0.0 else np.zeros(3)
         stamp = now.to_msg()
         self._sent.append((now.nanoseconds * 1e-9, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))

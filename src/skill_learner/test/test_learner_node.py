@@ -42,19 +42,44 @@ def record_with_nan(record):
                          bag_io.serialize(msg, record.msgtype))
 
 
-def set_params(graph, **values):
+def try_params(graph, **values):
     request = SetParameters.Request()
     for name, value in values.items():
         if isinstance(value, bool):
             pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+        elif isinstance(value, float):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         elif isinstance(value, list):
             pv = ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
                                 string_array_value=value)
         else:
             pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
         request.parameters.append(Parameter(name=name, value=pv))
-    result = graph.call('/skill_learner/set_parameters', SetParameters, request)
-    assert all(r.successful for r in result.results), result
+    return graph.call('/skill_learner/set_parameters', SetParameters, request).results
+
+
+def set_params(graph, **values):
+    results = try_params(graph, **values)
+    assert all(r.successful for r in results), results
+
+
+def start_skill(graph):
+    """Call ~/start until the arm status is fresh (the shared test machine is slow)."""
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        response = graph.call('/skill_learner/start', Trigger)
+        if response.success:
+            return json.loads(response.message)
+        time.sleep(0.2)
+    raise AssertionError(response.message)
+
+
+def wait_skill_end(graph, states, seen):
+    graph.wait_until(
+        lambda: any(json.loads(m.data)['state'] in ('finished', 'error') for m in states[seen:]),
+        30, 'skill end')
+    final = json.loads(states[-1].data)
+    assert final['state'] == 'finished', final
 
 
 @pytest.mark.ros
@@ -122,18 +147,8 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     targets = ros_graph.subscribe('/skill/target', PoseStamped)
     poses = ros_graph.subscribe('/arm/ee_pose', PoseStamped)
     seen = len(states)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        response = ros_graph.call('/skill_learner/start', Trigger)
-        if response.success:
-            break
-        time.sleep(0.2)
-    assert response.success, response.message
-    ros_graph.wait_until(
-        lambda: any(json.loads(m.data)['state'] in ('finished', 'error') for m in states[seen:]),
-        30, 'skill end')
-    final = json.loads(states[-1].data)
-    assert final['state'] == 'finished', final
+    assert start_skill(ros_graph)['lead_in_s'] == 0.0
+    wait_skill_end(ros_graph, states, seen)
     duration = summary['duration_s']
     assert len(cmds) > 0.6 * duration * ARM_RATE and len(targets) > 0.6 * duration * ARM_RATE
     assert all(c.header.frame_id == 'arm_base' for c in cmds)
@@ -141,3 +156,22 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     first, last = min(map(stamp_s, cmds)), max(map(stamp_s, cmds))
     answered = [p for p in poses if first - 1.5 / ARM_RATE <= stamp_s(p) <= last]
     assert abs(len(cmds) - len(answered)) <= 0.1 * len(answered) + 2, (len(cmds), len(answered))
+
+    # With a lead-in the stream first holds the start: zero commands, the arm's pose as target.
+    assert not try_params(ros_graph, lead_in=2.5)[0].successful
+    set_params(ros_graph, lead_in=0.4)
+    seen, called = len(states), time.time()
+    assert start_skill(ros_graph)['lead_in_s'] == 0.4
+    wait_skill_end(ros_graph, states, seen)
+    begin = min(stamp_s(c) for c in cmds if stamp_s(c) >= called)
+    held = [c for c in cmds if begin <= stamp_s(c) < begin + 0.35]
+    moving = [c for c in cmds if begin + 0.45 < stamp_s(c) < begin + 0.45 + duration / 2]
+    speed = [abs(c.twist.linear.x) + abs(c.twist.linear.y) + abs(c.twist.linear.z)
+             for c in held + moving]
+    assert len(held) >= 0.5 * 0.35 * ARM_RATE and max(speed[:len(held)]) == 0.0
+    assert max(speed[len(held):]) > 0.01
+    start = max((p for p in poses if stamp_s(p) < begin), key=stamp_s).pose.position
+    held_targets = [t.pose.position for t in targets if begin <= stamp_s(t) < begin + 0.35]
+    assert len(held_targets) == len(held)
+    assert all(abs(p.x - start.x) + abs(p.y - start.y) + abs(p.z - start.z) < 2e-5
+               for p in held_targets)
