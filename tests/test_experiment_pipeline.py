@@ -67,6 +67,12 @@ def test_reduced_experiment_guidance_moves_the_novice_toward_the_expert(reduced_
     # measured 40-46 % unguided (its own plan, 40 % slower; scored from the writing onset) and
     # 87-94 % guided in the main job
     assert guided >= 0.6 and guided >= unguided + 0.25, (unguided, guided)
+    # The guiding skill holds its start first (GUIDED_LEAD_IN_S), and the field leads the
+    # resting hand there: the guided writing began 0.13-0.22 mm from the expert's start in
+    # the main job, the unguided 0.6-3.0 mm (1.7-3.0 mm guided before the lead-in).
+    traj = reduced_run[0] / 'trajectories'
+    with np.load(traj / '3_expert.npz') as e, np.load(traj / '3_novice_guided_svr.npz') as g:
+        assert np.linalg.norm(g['xyz'][0] - e['xyz'][0]) < 0.0005
 
 
 @pytest.mark.ros

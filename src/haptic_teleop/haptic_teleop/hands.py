@@ -150,9 +150,12 @@ class NoviceLearning:
     samples from the letter's start (:attr:`ImpedanceHand.letter_start`) to the trial's end,
     if the device guided it through at least :data:`MIN_FELT_FRACTION` of the plan's duration
     (its force reached :data:`FELT_FORCE_N` that late): the plan moves toward that path by
-    ``rate`` (:func:`adapt_template`). A trial without guidance teaches nothing (the novice
-    does not know how far its own writing was off), nor does one guided through a part of
-    the letter only (it would squeeze the whole plan into that part). Where the hand agrees
+    ``rate`` (:func:`adapt_template`). Before its writing onset the hand rests: what it feels
+    then is where the letter starts (a field that led the resting hand to the start teaches
+    that start, not the move), so those samples count as a rest where its writing began. A
+    trial without guidance teaches nothing (the novice does not know how far its own writing
+    was off), nor does one guided through a part of the letter only (it would squeeze the
+    whole plan into that part). Where the hand agrees
     with the field, near the letter's end of a trained novice, the force is small: the
     guidance is still there, so the force does not end the lesson.
     """
@@ -164,6 +167,7 @@ class NoviceLearning:
         self._samples: list[tuple[float, float, float, float]] = []
         self._guided = 0
         self._window = (0.0, 0.0)
+        self._onset = 0.0
 
     def hand(self, start: np.ndarray | None = None) -> NoviceHand:
         """Return the hand of the next trial: it writes the current plan, after a reach."""
@@ -171,6 +175,7 @@ class NoviceLearning:
         self._samples, self._guided = [], 0
         self._window = (hand.letter_start,
                         hand.letter_start + FELT_HORIZON * self.plan.duration)
+        self._onset = hand.writing_onset
         return hand
 
     def feel(self, t: float, pos: np.ndarray, force: np.ndarray) -> None:
@@ -191,6 +196,8 @@ class NoviceLearning:
         self._samples, self._guided = [], 0
         if rate <= 0.0 or guided < MIN_FELT_FRACTION * self.plan.duration:
             return False, float(guided)
+        resting = samples[:, 0] < self._onset
+        samples[resting, 1:] = samples[np.argmin(resting), 1:]
         self.plan = adapt_template(self.plan, Trajectory(samples[:, 0], samples[:, 1:]), rate)
         self.trials += 1
         return True, float(samples[-1, 0] - samples[0, 0])

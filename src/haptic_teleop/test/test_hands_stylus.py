@@ -145,10 +145,32 @@ def test_novice_learns_only_from_guided_trials_and_only_the_letter() -> None:
     assert learning.trials == 1
     plan = learning.plan
     assert plan.duration == pytest.approx(0.5 * (own.duration + felt.duration), abs=2e-3)
-    np.testing.assert_allclose(plan.pos[0], 0.5 * (own.pos[0] + felt.pos[0]), atol=1e-9)
+    # What it felt while it rested before writing counts as a rest where its writing began.
+    onset = np.searchsorted(felt.t - felt.t[0] + hand.letter_start, hand.writing_onset)
+    np.testing.assert_allclose(plan.pos[0], 0.5 * (own.pos[0] + felt.pos[onset]), atol=1e-9)
     np.testing.assert_allclose(plan.pos[-1], 0.5 * (own.pos[-1] + felt.pos[-1]), atol=1e-9)
     assert learning.hand().duration == pytest.approx(plan.duration, abs=1e-9)
     assert learning.end_trial(0.5) == (False, 0.0)  # a trial that felt nothing
+
+
+def test_a_hand_led_to_the_start_while_resting_learns_the_start_not_the_move() -> None:
+    learning = NoviceLearning('b', 1)
+    own = learning.plan
+    hand = learning.hand()
+    shift = np.array([0.003, -0.001, 0.0])  # the field's start, 3 mm from the hand's own
+    for t, pos in zip(own.t, own.pos):
+        # led to the start 0.1 s into its rest, then along its own letter, shifted
+        pulled = min(max((t - 0.1) / 0.1, 0.0), 1.0) if t < hand.writing_onset else 1.0
+        learning.feel(t, pos + pulled * shift, np.array([1.0, 0.0, 0.0]))
+    assert learning.end_trial(0.5)[0]
+    plan = learning.plan
+    onset = np.searchsorted(own.t, hand.writing_onset)  # (its rest has a tremor)
+    np.testing.assert_allclose(plan.pos[0], 0.5 * (own.pos[0] + own.pos[onset] + shift),
+                               atol=1e-9)
+    np.testing.assert_allclose(plan.pos[-1], own.pos[-1] + 0.5 * shift, atol=1e-9)
+    # its rest before writing stays a rest as long as before: no move at its head
+    assert NoviceHand('b', 1, plan=plan).writing_onset == pytest.approx(hand.writing_onset,
+                                                                        abs=5e-3)
 
 
 def test_the_reach_is_not_the_letter_for_either_hand() -> None:

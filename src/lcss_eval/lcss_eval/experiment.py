@@ -83,6 +83,11 @@ BELOW_HAPTIC_LOOP = {'arm_sim_node': 10, 'skill_learner_node': 10, RUNNER: 15,
 #: one), and how far the novice's plan moves toward what it felt after each (omni_device's
 #: learning_rate; guidance.novice_trial.training_session's alpha).
 TRAINING_TRIALS, TRAINING_RATE = 3, 0.5
+#: Seconds the guiding skill holds the expert's start before it moves, in the novice's rest
+#: before its writing onset (0.42 s): the field leads the hand to the start first. Without it
+#: the guided hand began where it remembered the start, 3 mm off the expert's on 'b', and the
+#: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS).
+GUIDED_LEAD_IN_S = 0.3
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: Attempts of a trial that was lost (:class:`TrialLost`: a stale arm status, lost messages):
@@ -527,14 +532,15 @@ class Experiment:
         if learner is None:
             self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
         else:
-            # The learned skill starts with the motion; the novice first reaches the letter's
-            # start (when the stylus is elsewhere) and rests. Start the guiding skill at the
-            # hand's writing onset, so guidance leads the hand along the path instead of
-            # dragging it through its approach.
+            # The novice first reaches the letter's start as it remembers it (when the stylus
+            # is elsewhere) and rests. The guiding skill holds the expert's start for its
+            # lead-in while the hand rests, so the field leads the hand there first, and
+            # moves at the hand's writing onset: guidance leads the hand along the path
+            # instead of dragging it through its approach.
             # As in guidance.novice_trial, the guided trial lasts as long as the guidance:
             # the hand, led to the letter's end, is done when the field lets go.
-            time.sleep(max(0.0, onset - time.time()))
-            self.run_skill(limit)
+            time.sleep(max(0.0, onset - GUIDED_LEAD_IN_S - time.time()))
+            self.run_skill(limit + GUIDED_LEAD_IN_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
         ended = self.graph.trigger('/omni_device/stop')
         self.graph.trigger('/bag_recorder/stop')
@@ -553,9 +559,10 @@ class Experiment:
             target_t = load_trajectory(bag, '/skill/target')[0]
             window = (max(onset, target_t[0]), target_t[-1])
             self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
-            # How late the guidance began after the hand's writing onset (aim: the request's
-            # latency, a few ms; the skill's own pen-lowering follows about 0.1 s later).
-            timing = {'skill_start_after_onset_s': round(float(target_t[0]) - onset, 3)}
+            # How late the guiding skill moved after the hand's writing onset (aim: the
+            # request's latency, a few ms; the skill's pen-lowering follows about 0.1 s later).
+            moved = float(target_t[0]) + GUIDED_LEAD_IN_S
+            timing = {'skill_start_after_onset_s': round(moved - onset, 3)}
         scores = {**self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window)),
                   **timing, 'trials_learned': int(hand['trials_learned']),
                   'learned': bool(ended['learned'])}
@@ -569,18 +576,22 @@ class Experiment:
 
         The rest of the loop runs real-time below the haptic loop meanwhile.
         """
-        with self.realtime_loop(), self.recording(NOVICE_RECORD_TOPICS):
+        with (self.realtime_loop(),
+              self.params_meanwhile('bag_recorder', {'topics': NOVICE_RECORD_TOPICS},
+                                    {'topics': RECORD_TOPICS}),
+              self.params_meanwhile('skill_learner', {'lead_in': GUIDED_LEAD_IN_S},
+                                    {'lead_in': 0.0})):
             self.novice_trials(letter, expert, start, limit)
 
     @contextmanager
-    def recording(self, topics: list[str]) -> Iterator[None]:
-        """Let bag_recorder record ``topics`` meanwhile (else :data:`RECORD_TOPICS`)."""
-        self.graph.set_params('bag_recorder', {'topics': topics})
+    def params_meanwhile(self, node: str, during: dict, after: dict) -> Iterator[None]:
+        """Set ``node``'s parameters to ``during`` meanwhile, then to ``after``."""
+        self.graph.set_params(node, during)
         try:
             yield
         finally:
-            with suppress(GraphError):  # a recorder that died: check_alive reports it
-                self.graph.set_params('bag_recorder', {'topics': RECORD_TOPICS})
+            with suppress(GraphError):  # a node that died: check_alive reports it
+                self.graph.set_params(node, after)
 
     @contextmanager
     def realtime_loop(self) -> Iterator[None]:
