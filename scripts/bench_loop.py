@@ -48,12 +48,16 @@ from haptic_teleop.graph import (
     rt_permitted,
 )
 from haptic_teleop.ros_util import EXECUTOR_ENV
+from haptic_teleop.sched import DEFAULT_SLICE_US, SLICE_ENV
 
 VENV_BIN = Path(sys.prefix) / 'bin'
 TARGETS = {'period_p99_ms': 1.0, 'latency_p99_ms': 5.0, 'servo_within_fraction': 0.99}
 #: Measured configurations: (executor of every node, SCHED_FIFO priority of the 100 Hz chain;
-#: guidance's servo thread gets that + 10, 0 = normal scheduling).
-CONFIGS = {'single': ('single', 0), 'events': ('events', 0), 'events+rt': ('events', 40)}
+#: guidance's servo thread gets that + 10, 0 = normal scheduling; the slice (us) of the nodes'
+#: normal-scheduled threads, 0 = the kernel's, haptic_teleop.sched).
+CONFIGS = {'single': ('single', 0, 0), 'events': ('events', 0, 0),
+           'events+slice': ('events', 0, DEFAULT_SLICE_US),
+           'events+rt': ('events', 40, DEFAULT_SLICE_US)}
 
 
 # --------------------------------------------------------------------------------------
@@ -232,11 +236,12 @@ def analyse(probe: Probe) -> dict:
 
 def run_benchmark(args: argparse.Namespace, config: str) -> dict:
     """Start the graph in ``config`` (see :data:`CONFIGS`), measure and stop it."""
-    executor, rt_priority = CONFIGS[config]
+    executor, rt_priority, slice_us = CONFIGS[config]
     os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     os.environ[EXECUTOR_ENV] = executor
+    os.environ[SLICE_ENV] = str(slice_us)
     logdir = Path(tempfile.mkdtemp(prefix=f'bench_loop_{config}_'))
     specs = {
         'omni_device': _command('omni_device_node', {'hand': 'novice', 'glyph': args.glyph}),
@@ -291,7 +296,7 @@ def run_benchmark(args: argparse.Namespace, config: str) -> dict:
                       command_source='skill_learner_node' if args.learner_params
                       else 'bench commander (event-driven on /arm/ee_pose)',
                       cores=os.cpu_count(), load_average=os.getloadavg(),
-                      executor=executor, rt_priority=rt_priority)
+                      executor=executor, rt_priority=rt_priority, slice_us=slice_us)
         return result
     finally:
         for proc in reversed(list(procs.values())):

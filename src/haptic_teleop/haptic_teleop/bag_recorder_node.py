@@ -262,4 +262,5 @@ class BagRecorderNode(Node):
 
 def main(args=None) -> int:
     """Console script ``bag_recorder_node``."""
-    return ros_util.run_node(BagRecorderNode, args, on_shutdown=lambda node: node.close())
+    return ros_util.run_node(BagRecorderNode, args, on_shutdown=lambda node: node.close(),
+                             short_slice=False)

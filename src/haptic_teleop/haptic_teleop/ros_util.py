@@ -37,6 +37,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
+from haptic_teleop import sched
 from haptic_teleop.cdr import stamped_vector
 
 #: Commands and states older than this are stale (design brief, safety conventions).
@@ -307,11 +308,26 @@ def make_executor(context: Context | None = None) -> Executor:
     raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
 
 
+def _request_short_slices(node: Node, exclude: Sequence[int]) -> None:
+    """Give the node's threads but ``exclude`` (long work) the slice of :data:`sched.SLICE_ENV`.
+
+    A kernel that refuses leaves the default slice, with a warning.
+    """
+    slice_us = sched.slice_from_env()
+    if not slice_us:
+        return
+    try:
+        sched.set_process_slices(slice_us, exclude)
+    except OSError as error:
+        node.get_logger().warning(f'scheduling slice of {slice_us} us refused: {error}')
+
+
 def run_node(
     node_factory: Callable[[], Node],
     args: Sequence[str] | None = None,
     on_shutdown: Callable[[Node], None] | None = None,
     helper_nodes: Callable[[Node], Sequence[Node]] | None = None,
+    short_slice: bool = True,
 ) -> int:
     """Create a node, spin it on a single-threaded executor and shut down cleanly.
 
@@ -320,7 +336,9 @@ def run_node(
     A node whose construction fails (for example an out-of-range parameter) logs the reason
     and the process exits with status 2. ``helper_nodes(node)``: nodes whose callbacks work
     for seconds (training), spun by a MultiThreadedExecutor in threads of their own so that
-    the node's executor keeps its timing (see :func:`make_executor`).
+    the node's executor keeps its timing (see :func:`make_executor`). ``short_slice``: the
+    node's threads, not the helpers', ask for the slice of :data:`sched.SLICE_ENV` (a node of
+    the loop; not one that buffers or computes for long, such as the recorder).
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # A signal only sets a flag: raised inside a callback, KeyboardInterrupt would be caught
@@ -337,8 +355,13 @@ def run_node(
         executor.add_node(node)
         for helper in helper_nodes(node) if helper_nodes is not None else ():
             helpers.add_node(helper)
+        helper_threads = []
         if helpers.get_nodes():
-            threading.Thread(target=helpers.spin, name='helper-nodes', daemon=True).start()
+            helper_threads.append(threading.Thread(target=helpers.spin, name='helper-nodes',
+                                                   daemon=True))
+            helper_threads[0].start()
+        if short_slice:
+            _request_short_slices(node, [t.native_id for t in helper_threads])
         while rclpy.ok() and not stop.is_set():
             # Bounded waits return to the interpreter, so a signal is seen even by a node
             # that has no timer.

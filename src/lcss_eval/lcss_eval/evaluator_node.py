@@ -100,4 +100,4 @@ class EvaluatorNode(Node):
 
 def main(args=None) -> int:
     """Console script ``lcss_evaluator_node``."""
-    return ros_util.run_node(EvaluatorNode, args)
+    return ros_util.run_node(EvaluatorNode, args, short_slice=False)
