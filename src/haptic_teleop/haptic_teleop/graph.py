@@ -22,8 +22,6 @@ import threading
 import time
 from typing import Any, TextIO
 
-from haptic_teleop import sched
-
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'skill_transfer_ros_domains'
 BIN = Path(sys.prefix) / 'bin'
 #: Pause after a new service client first sees its server (s); see :meth:`Graph.client`.
@@ -78,17 +76,14 @@ class GraphError(RuntimeError):
 def set_process_priority(pid: int, priority: int, name: str = '') -> None:
     """Run every thread of process ``pid`` (``name``) under SCHED_FIFO ``priority`` (0: normal).
 
-    A thread the process creates later inherits its creator's policy; a thread returned to
-    normal scheduling keeps the slice it had asked for (:func:`sched.restore_normal`). Raises
-    GraphError when refused (see :func:`rt_permitted`) or when the process is gone.
+    A thread the process creates later inherits its creator's policy. Raises GraphError when
+    refused (see :func:`rt_permitted`) or when the process is gone.
     """
+    policy = os.SCHED_FIFO if priority > 0 else os.SCHED_OTHER
     try:
         for task in os.listdir(f'/proc/{pid}/task'):
             try:
-                if priority > 0:
-                    os.sched_setscheduler(int(task), os.SCHED_FIFO, os.sched_param(priority))
-                else:
-                    sched.restore_normal(int(task), pid)
+                os.sched_setscheduler(int(task), policy, os.sched_param(max(priority, 0)))
             except ProcessLookupError:
                 pass  # the thread ended meanwhile
     except OSError as error:

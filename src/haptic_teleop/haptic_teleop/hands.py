@@ -196,6 +196,7 @@ class NoviceLearning:
         self._samples, self._guided = [], 0
         if rate <= 0.0 or guided < MIN_FELT_FRACTION * self.plan.duration:
             return False, float(guided)
+        # Guided through half its plan, longer than its rest: samples after the onset exist.
         resting = samples[:, 0] < self._onset
         samples[resting, 1:] = samples[np.argmin(resting), 1:]
         self.plan = adapt_template(self.plan, Trajectory(samples[:, 0], samples[:, 1:]), rate)

@@ -5,6 +5,7 @@ rule, the QoS profiles of the topic contract and a uniform ``main`` for node exe
 """
 
 from collections.abc import Callable, Sequence
+from contextlib import suppress
 import math
 from operator import attrgetter
 import os
@@ -308,18 +309,21 @@ def make_executor(context: Context | None = None) -> Executor:
     raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
 
 
-def _request_short_slices(node: Node, exclude: Sequence[int]) -> None:
-    """Give the node's threads but ``exclude`` (long work) the slice of :data:`sched.SLICE_ENV`.
-
-    A kernel that refuses leaves the default slice, with a warning.
-    """
-    slice_us = sched.slice_from_env()
+def _request_short_slices(node: Node, slice_us: int) -> None:
+    """Give the node's threads the slice ``slice_us`` (0: none); a refusal only warns."""
     if not slice_us:
         return
     try:
-        sched.set_process_slices(slice_us, exclude)
+        sched.set_process_slices(slice_us)
     except OSError as error:
         node.get_logger().warning(f'scheduling slice of {slice_us} us refused: {error}')
+
+
+def _spin_helpers(helpers: MultiThreadedExecutor) -> None:
+    """Spin the helper nodes on the kernel's slice: their callbacks work for seconds."""
+    with suppress(OSError):
+        sched.set_thread_slice(threading.get_native_id(), 0)
+    helpers.spin()
 
 
 def run_node(
@@ -350,18 +354,16 @@ def run_node(
     helpers = MultiThreadedExecutor(num_threads=2)
     status = 0
     try:
+        slice_us = sched.slice_from_env() if short_slice else 0
         node = node_factory()
         executor = make_executor()
         executor.add_node(node)
         for helper in helper_nodes(node) if helper_nodes is not None else ():
             helpers.add_node(helper)
-        helper_threads = []
+        _request_short_slices(node, slice_us)
         if helpers.get_nodes():
-            helper_threads.append(threading.Thread(target=helpers.spin, name='helper-nodes',
-                                                   daemon=True))
-            helper_threads[0].start()
-        if short_slice:
-            _request_short_slices(node, [t.native_id for t in helper_threads])
+            threading.Thread(target=_spin_helpers, args=(helpers,), name='helper-nodes',
+                             daemon=True).start()
         while rclpy.ok() and not stop.is_set():
             # Bounded waits return to the interpreter, so a signal is seen even by a node
             # that has no timer.

@@ -1,18 +1,20 @@
 """Latency hint for a node's threads under normal scheduling: a short EEVDF slice.
 
-Linux 6.12 and later schedule normal (SCHED_OTHER) threads with EEVDF, where a thread may ask
-for a shorter time slice than the default (``sched_attr.sched_runtime``, 0.1-100 ms, no
+Linux schedules normal (SCHED_OTHER) threads with EEVDF since 6.6, and since 6.12 a thread may
+ask for a shorter time slice than the default (``sched_attr.sched_runtime``, 0.1-100 ms, no
 privilege needed). A thread with a shorter slice gets an earlier virtual deadline when it
 wakes and preempts a thread with a longer one, so a 100 Hz tick that sleeps most of the time
 runs when its timer fires instead of after the slice of whatever holds the core. It does not
 raise the thread's share of the CPU, as a real-time policy or a lower nice value would. Older
-kernels accept the request and ignore it. Threads under a real-time policy are left alone.
+kernels accept the request and ignore it. Threads under a real-time policy are left alone;
+one returned to SCHED_OTHER gets its slice back from the kernel.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 import ctypes
+import errno
 import os
 import struct
 
@@ -20,14 +22,16 @@ import struct
 SLICE_ENV = 'HAPTIC_SLICE_US'
 #: Default slice (us): the kernel's shortest. Measured by scripts/bench_loop.py.
 DEFAULT_SLICE_US = 100
-#: sched_setattr(2): x86_64 and aarch64 syscall numbers.
-_SYSCALLS = {'x86_64': 314, 'aarch64': 274}
+#: sched_setattr(2) on x86_64 and aarch64.
+_SYSCALL = {'x86_64': 314, 'aarch64': 274}.get(os.uname().machine)
 #: struct sched_attr, SCHED_ATTR_SIZE_VER0: size, policy, flags, nice, priority, runtime,
 #: deadline, period.
 _ATTR = struct.Struct('IIQiIQQQ')
+_LIBC = ctypes.CDLL(None, use_errno=True)
+_LIBC.syscall.restype = ctypes.c_long
 
 
-def slice_from_env(environ: dict[str, str] | None = None) -> int:
+def slice_from_env(environ: Mapping[str, str] | None = None) -> int:
     """Return the requested slice (us) from :data:`SLICE_ENV`; ValueError names a bad value."""
     text = (os.environ if environ is None else environ).get(SLICE_ENV, str(DEFAULT_SLICE_US))
     try:
@@ -42,24 +46,26 @@ def slice_from_env(environ: dict[str, str] | None = None) -> int:
 def set_thread_slice(tid: int, slice_us: int) -> None:
     """Give normal-scheduled thread ``tid`` a slice of ``slice_us`` (0: the kernel default).
 
-    Keeps its nice value. Raises OSError when the kernel refuses (or has no sched_setattr).
+    Keeps its nice value. Raises OSError when the kernel refuses (ProcessLookupError when the
+    thread is gone).
     """
-    number = _SYSCALLS.get(os.uname().machine)
-    if number is None:
-        raise OSError(f'sched_setattr: unknown syscall number on {os.uname().machine}')
+    if _SYSCALL is None:
+        raise OSError(errno.ENOSYS, f'sched_setattr: no syscall number for {os.uname().machine}')
     nice = os.getpriority(os.PRIO_PROCESS, tid)
     attr = ctypes.create_string_buffer(
         _ATTR.pack(_ATTR.size, os.SCHED_OTHER, 0, nice, 0, slice_us * 1000, 0, 0))
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.syscall(number, tid, attr, 0) != 0:
-        errno = ctypes.get_errno()
-        raise OSError(errno, f'sched_setattr: {os.strerror(errno)}')
+    if _LIBC.syscall(_SYSCALL, ctypes.c_long(tid), attr, ctypes.c_uint(0)) != 0:
+        code = ctypes.get_errno()
+        raise OSError(code, f'sched_setattr: {os.strerror(code)}')
 
 
-def thread_slice_ns(tid: int, pid: int | str = 'self') -> int | None:
-    """Return the thread's slice (ns) from /proc, or None where the kernel does not show it."""
+def thread_slice_ns(tid: int) -> int | None:
+    """Return this process's thread's slice (ns) from /proc; None where it is not shown.
+
+    /proc shows it for normal-scheduled threads on recent kernels (6.14 and some 6.12 builds).
+    """
     try:
-        with open(f'/proc/{pid}/task/{tid}/sched') as stats:
+        with open(f'/proc/self/task/{tid}/sched') as stats:
             for line in stats:
                 if line.startswith('se.slice'):
                     return int(line.split(':')[1])
@@ -87,15 +93,3 @@ def set_process_slices(slice_us: int, exclude: Iterable[int] = ()) -> int:
             continue  # the thread ended meanwhile
         count += 1
     return count
-
-
-def restore_normal(tid: int, pid: int | str = 'self') -> None:
-    """Return thread ``tid`` of ``pid`` to normal scheduling with the slice it had asked for.
-
-    A real-time policy keeps the thread's slice; setting SCHED_OTHER alone would reset it.
-    """
-    slice_ns = thread_slice_ns(tid, pid)
-    if slice_ns is None:
-        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
-    else:
-        set_thread_slice(tid, min(max(slice_ns // 1000, 100), 100_000))

@@ -9,16 +9,17 @@ import pytest
 
 from haptic_teleop import sched
 
-#: A child process that sets the slices of its threads: one waiting thread to exclude, one
-#: under SCHED_FIFO (needs CAP_SYS_NICE) to leave alone; prints each thread's slice.
+#: A child process that sets the slices of its threads: one waiting thread to exclude and, with
+#: argument 1, one under SCHED_FIFO (needs CAP_SYS_NICE) to leave alone; prints each slice.
 CHILD = """
-import os, threading
+import os, sys, threading
 from haptic_teleop import sched
 done = threading.Event()
 def wait(): done.wait()
 excluded = threading.Thread(target=wait); excluded.start()
 realtime = threading.Thread(target=wait); realtime.start()
-os.sched_setscheduler(realtime.native_id, os.SCHED_FIFO, os.sched_param(1))
+if sys.argv[1] == '1':
+    os.sched_setscheduler(realtime.native_id, os.SCHED_FIFO, os.sched_param(1))
 count = sched.set_process_slices(300, exclude=[excluded.native_id])
 late = threading.Thread(target=wait); late.start()  # created after: inherits the main's
 print(count, *(sched.thread_slice_ns(t) for t in
@@ -31,7 +32,7 @@ done.set()
 def kernel_slice_ns() -> int:
     slice_ns = sched.thread_slice_ns(threading.get_native_id())
     if slice_ns is None:
-        pytest.skip('this kernel does not show se.slice in /proc (EEVDF came in Linux 6.6)')
+        pytest.skip('this kernel does not show se.slice in /proc (6.14 and later do)')
     return slice_ns
 
 
@@ -62,35 +63,45 @@ def test_a_thread_gets_the_slice_it_asks_for_and_back_the_kernel_default() -> No
     assert sched.thread_slice_ns(threading.get_native_id()) == default  # ours untouched
 
 
-def test_the_process_slices_skip_excluded_and_real_time_threads() -> None:
+def rt_permitted() -> None:
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except PermissionError:
+        pytest.skip('SCHED_FIFO needs CAP_SYS_NICE')
+
+
+def run_child(realtime: bool) -> list[str]:
+    return subprocess.run([sys.executable, '-c', CHILD, str(int(realtime))],
+                          capture_output=True, text=True, timeout=60, check=True).stdout.split()
+
+
+def test_the_process_slices_skip_excluded_threads_and_new_threads_inherit() -> None:
     default = kernel_slice_ns()
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    except PermissionError:
-        pytest.skip('SCHED_FIFO needs CAP_SYS_NICE')
-    done = subprocess.run([sys.executable, '-c', CHILD], capture_output=True, text=True,
-                          timeout=60, check=True)
-    count, main, excluded, late, still_fifo = done.stdout.split()
-    assert int(count) >= 1  # the main thread (and any the interpreter started)
-    assert (int(main), int(excluded), int(late)) == (300_000, default, 300_000)
-    assert still_fifo == 'True'
+    count, main, excluded, late, fifo = run_child(realtime=False)
+    assert int(count) >= 2  # the main thread and the other waiting one at least
+    assert (int(main), int(excluded), int(late), fifo) == (300_000, default, 300_000, 'False')
 
 
-def test_a_thread_back_from_real_time_keeps_the_slice_it_asked_for() -> None:
+def test_the_process_slices_leave_real_time_threads_alone() -> None:
     kernel_slice_ns()
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    except PermissionError:
-        pytest.skip('SCHED_FIFO needs CAP_SYS_NICE')
+    rt_permitted()
+    count, main, _, _, fifo = run_child(realtime=True)
+    assert int(main) == 300_000 and fifo == 'True'
+    assert int(count) == int(run_child(realtime=False)[0]) - 1
+
+
+def test_a_thread_back_from_real_time_gets_its_slice_back() -> None:
+    """graph.set_process_priority(pid, 0) relies on it: the kernel keeps a custom slice."""
+    kernel_slice_ns()
+    rt_permitted()
     seen = []
 
     def cycle() -> None:
         tid = threading.get_native_id()
         sched.set_thread_slice(tid, 200)
         os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(1))
-        sched.restore_normal(tid)
+        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
         seen.extend([os.sched_getscheduler(tid), sched.thread_slice_ns(tid)])
 
     worker = threading.Thread(target=cycle)

@@ -27,6 +27,7 @@ import shutil
 import sys
 import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -88,6 +89,12 @@ TRAINING_TRIALS, TRAINING_RATE = 3, 0.5
 #: the guided hand began where it remembered the start, 3 mm off the expert's on 'b', and the
 #: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS).
 GUIDED_LEAD_IN_S = 0.3
+#: ... started this late (s) into its lead-in, the trial is repeated (:class:`GuidanceLate`):
+#: the hand's rest is 0.12 s longer than the lead-in.
+LEAD_IN_SLACK_S = 0.05
+#: A /skill/target this far (m) from the held start is the skill's motion (the held targets
+#: are the resting arm's pose, still to a few um).
+HELD_TOL_M = 1e-5
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: Attempts of a trial that was lost (:class:`TrialLost`: a stale arm status, lost messages):
@@ -128,6 +135,10 @@ class SkillLost(TrialLost):
 
 class RecordingLate(TrialLost):
     """The recorder heard the novice's new device only after its writing had begun."""
+
+
+class GuidanceLate(TrialLost):
+    """The guiding skill could not start its lead-in before the hand's writing onset."""
 
 
 class MessagesLost(TrialLost):
@@ -539,7 +550,11 @@ class Experiment:
             # instead of dragging it through its approach.
             # As in guidance.novice_trial, the guided trial lasts as long as the guidance:
             # the hand, led to the letter's end, is done when the field lets go.
-            time.sleep(max(0.0, onset - GUIDED_LEAD_IN_S - time.time()))
+            wait = onset - GUIDED_LEAD_IN_S - time.time()
+            if wait < -LEAD_IN_SLACK_S:
+                raise GuidanceLate(f'the guiding skill would hold the start {-wait:.2f} s into '
+                                   'the lead-in, while the hand writes')
+            time.sleep(max(0.0, wait))
             self.run_skill(limit + GUIDED_LEAD_IN_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
         ended = self.graph.trigger('/omni_device/stop')
@@ -556,13 +571,15 @@ class Experiment:
         # a guided trial is the time the guidance ran.
         window, timing = (onset, np.inf), {}
         if learner is not None:
-            target_t = load_trajectory(bag, '/skill/target')[0]
+            target_t, target_xyz = load_trajectory(bag, '/skill/target')
             window = (max(onset, target_t[0]), target_t[-1])
             self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
-            # How late the guiding skill moved after the hand's writing onset (aim: the
-            # request's latency, a few ms; the skill's pen-lowering follows about 0.1 s later).
-            moved = float(target_t[0]) + GUIDED_LEAD_IN_S
-            timing = {'skill_start_after_onset_s': round(moved - onset, 3)}
+            # How late the guiding skill moved (its first target off the held start) after
+            # the hand's writing onset (aim: the request's latency, a few ms; the skill's
+            # pen-lowering follows about 0.1 s later).
+            moved = target_t[np.argmax(np.linalg.norm(target_xyz - target_xyz[0], axis=1)
+                                       > HELD_TOL_M)]
+            timing = {'skill_start_after_onset_s': round(float(moved) - onset, 3)}
         scores = {**self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window)),
                   **timing, 'trials_learned': int(hand['trials_learned']),
                   'learned': bool(ended['learned'])}
@@ -584,7 +601,8 @@ class Experiment:
             self.novice_trials(letter, expert, start, limit)
 
     @contextmanager
-    def params_meanwhile(self, node: str, during: dict, after: dict) -> Iterator[None]:
+    def params_meanwhile(self, node: str, during: dict[str, Any], after: dict[str, Any]
+                         ) -> Iterator[None]:
         """Set ``node``'s parameters to ``during`` meanwhile, then to ``after``."""
         self.graph.set_params(node, during)
         try:

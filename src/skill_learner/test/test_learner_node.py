@@ -170,6 +170,9 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
              for c in held + moving]
     assert len(held) >= 0.5 * 0.35 * ARM_RATE and max(speed[:len(held)]) == 0.0
     assert max(speed[len(held):]) > 0.01
+    # the skill's own time starts after the lead-in: the stream lasts that much longer
+    span = max(stamp_s(c) for c in cmds) - begin
+    assert abs(span - (last - first) - 0.4) < 0.1, (span, last - first)
     start = max((p for p in poses if stamp_s(p) < begin), key=stamp_s).pose.position
     held_targets = [t.pose.position for t in targets if begin <= stamp_s(t) < begin + 0.35]
     assert len(held_targets) == len(held)
