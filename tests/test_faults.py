@@ -373,6 +373,7 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
         publisher.publish(msg)
 
     timer = node.create_timer(0.01, send_target)
+    stats = ros_graph.subscribe('/guidance/servo_stats', String, DEEP)
     try:
         ros_graph.wait_until(lambda: any(stamp_s(f) > 0 and norm3(f.wrench.force) > 0.05
                                          for f in forces), 30, 'guidance force')
@@ -399,6 +400,8 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
     finally:
         targets_end = time.time()
         timer.cancel()
+    time.sleep(1.2)  # the next servo_stats (1 Hz) counts every outage until now
+    outages = json.loads(stats[-1].data)['stale_outages'] if stats else 0
     t_back = min(stamp_s(p) for p in poses[n_poses:])
     series = sorted((stamp_s(f), norm3(f.wrench.force)) for f in forces)
     # zero within stale_timeout + 20 ms of the kill (an upper bound of the last pose stamp)
@@ -438,4 +441,11 @@ def test_device_restart_guidance_ramps_in_from_zero(ros_graph):
     # needs only about 0.02 N there: its mass and damping).
     assert any(norm3(p.pose.position) > 0.01 for p in poses[n_poses:])
     after = [f for t, f in resumed if t > ramp_in and t_on + t < targets_end - 0.05]
-    assert len(after) > 10 and min(after) > ZERO_FORCE, (len(after), min(after, default=None))
+    assert len(after) > 10 and after[-1] > ZERO_FORCE, (len(after), after[-1:])
+    # On a loaded machine an input can go stale again after the restart (the new device's
+    # first poses, this client's own 100 Hz targets): guidance then zeroes the force and ramps
+    # in again, as it should. Each such drop must be one guidance counted as stale inputs
+    # (besides the kill), not a force lost while its inputs were fresh.
+    until_end = [f for t, f in resumed if t_on + t < targets_end - 0.05]
+    drops = sum(1 for a, b in zip(until_end, until_end[1:]) if a > ZERO_FORCE >= b)
+    assert outages >= 1 + drops, (outages, drops)

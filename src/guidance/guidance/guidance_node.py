@@ -243,6 +243,7 @@ class GuidanceNode(Node):
         summary = self.servo.stats.summary()
         summary.update(errors=self.servo.errors, last_error=self.servo.last_error,
                        rejected_inputs=self.renderer.rejected_inputs,
+                       stale_outages=self.renderer.stale_outages,
                        rejected_forces=self.renderer.safety.rejected,
                        passivity_energy=self.renderer.passivity.energy,
                        passivity_dissipated=self.renderer.passivity.dissipated,

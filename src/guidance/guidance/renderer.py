@@ -69,6 +69,9 @@ class ForceRenderer:
         self.config = config or RendererConfig()
         self._lock = threading.Lock()
         self.rejected_inputs = 0
+        #: Times the inputs went stale while they had been fresh (the force ramped out).
+        self.stale_outages = 0
+        self._fresh = False
         self._device: tuple[float, np.ndarray, np.ndarray] | None = None
         self.force = np.zeros(3)
         self.position = np.zeros(3)
@@ -140,7 +143,10 @@ class ForceRenderer:
             c = self.config
             raw = np.zeros(3)
             vel = np.zeros(3)
-            enabled = c.mode != 'off' and self._device is not None and self.inputs_fresh(now)
+            fresh = self.inputs_fresh(now)
+            self.stale_outages += self._fresh and not fresh
+            self._fresh = fresh
+            enabled = c.mode != 'off' and self._device is not None and fresh
             if self._device is not None:
                 t_dev, pos, vel = self._device
                 ahead = min(max(now - t_dev, 0.0), c.max_extrapolation)

@@ -117,6 +117,12 @@ def test_force_reaches_zero_within_20ms_of_stale_input(stale_input):
     assert min(fresh) == pytest.approx(3.0, rel=1e-6)  # 600 N/m * 5 mm while fresh
     assert len(after) > 100
     assert max(after) == 0.0
+    assert renderer.stale_outages == 1  # counted once; not at the start, before any input
+    renderer.update_device(t + 0.001, np.zeros(3), np.zeros(3))
+    renderer.update_setpoint(t + 0.001, np.array([0.005, 0.0, 0.0]), np.zeros(3))
+    renderer.tick(t + 0.001, dt)
+    renderer.tick(t + 0.2, dt)  # fresh again, then stale again
+    assert renderer.stale_outages == 2
 
 
 def test_passive_mode_renders_centring_without_setpoints():
