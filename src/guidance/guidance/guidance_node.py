@@ -8,9 +8,10 @@ A servo thread runs :class:`guidance.renderer.ForceRenderer` at ``servo_rate`` (
 publishes on /omni/force (WrenchStamped, omni) at ``publish_rate`` (at most ``servo_rate``),
 from the servo tick that starts each period (:class:`guidance.servo.RateDivider`: skipped
 servo ticks lose no message).
-Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second); the
-learned path and the current force to /guidance/markers (MarkerArray, 10 Hz, while someone
-subscribes). A zero force is published on shutdown.
+Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second, with
+the count of stale-input outages); the learned path and the current force to
+/guidance/markers (MarkerArray, 10 Hz, while someone subscribes). A zero force is published
+on shutdown.
 """
 
 from __future__ import annotations
