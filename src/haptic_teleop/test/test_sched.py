@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from haptic_teleop import sched
+from haptic_teleop import graph, sched
 
 #: A child process that sets the slices of its threads: one waiting thread to exclude and, with
 #: argument 1, one under SCHED_FIFO (needs CAP_SYS_NICE) to leave alone; prints each slice.
@@ -64,10 +64,7 @@ def test_a_thread_gets_the_slice_it_asks_for_and_back_the_kernel_default() -> No
 
 
 def rt_permitted() -> None:
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    except PermissionError:
+    if not graph.rt_permitted(1):
         pytest.skip('SCHED_FIFO needs CAP_SYS_NICE')
 
 

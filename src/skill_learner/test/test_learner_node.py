@@ -5,8 +5,6 @@ import time
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import pytest
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -42,25 +40,10 @@ def record_with_nan(record):
                          bag_io.serialize(msg, record.msgtype))
 
 
-def try_params(graph, **values):
-    request = SetParameters.Request()
-    for name, value in values.items():
-        if isinstance(value, bool):
-            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-        elif isinstance(value, float):
-            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        elif isinstance(value, list):
-            pv = ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
-                                string_array_value=value)
-        else:
-            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-        request.parameters.append(Parameter(name=name, value=pv))
-    return graph.call('/skill_learner/set_parameters', SetParameters, request).results
-
-
 def set_params(graph, **values):
-    results = try_params(graph, **values)
-    assert all(r.successful for r in results), results
+    for name, value in values.items():
+        result = graph.set_parameter('skill_learner', name, value)
+        assert result.successful, (name, result.reason)
 
 
 def start_skill(graph):
@@ -158,7 +141,7 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     assert abs(len(cmds) - len(answered)) <= 0.1 * len(answered) + 2, (len(cmds), len(answered))
 
     # With a lead-in the stream first holds the start: zero commands, the arm's pose as target.
-    assert not try_params(ros_graph, lead_in=2.5)[0].successful
+    assert not ros_graph.set_parameter('skill_learner', 'lead_in', 2.5).successful
     set_params(ros_graph, lead_in=0.4)
     seen, called = len(states), time.time()
     assert start_skill(ros_graph)['lead_in_s'] == 0.4
