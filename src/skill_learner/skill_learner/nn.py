@@ -12,6 +12,13 @@ limit: a net still above it by then does not win the validation choice, but woul
 whole batch running to ``max_iter``. Per axis the h with the lowest validation error is
 kept. Inference is plain numpy on the kept blocks.
 
+The default ``error_limit`` is 3.5 %, not the paper's 5 %: at 5 % the nets stop as soon as
+they roughly follow the letter. Over seeds 0-4 (bench_seeds' rollouts, 20 perturbed starts
+each) 3.5 % raised the mean LCSS on '3' from 92.6 to 95.1 % and on 'ML' from 92.0 to 96.7 %
+(the worst perturbed start 89.8 -> 95.0 %), left the 'b' within noise (89.3 -> 88.9 %: its nets
+run to ``max_iter`` either way) and trained 2-3 times as long (8 / 15 / 20-34 s; the paper's
+57 / 62 / 183 s).
+
 The kept weights are stored in ``weight_dtype`` (half precision by default: it halves the
 weights; over seeds 0-4 of each letter it moved the predictions by at most 0.5 % of the scaled
 range and the closed-loop LCSS by at most 0.4 points, the end points by 0.03 mm). The fitted
@@ -42,7 +49,7 @@ class NNSkill(SkillEstimator):
 
     def __init__(
         self, hidden_sizes: Sequence[int] = (4, 8, 12, 16), learning_rate: float = 0.15,
-        momentum: float = 0.85, error_limit: float = 0.05, max_iter: int = 3000,
+        momentum: float = 0.85, error_limit: float = 0.035, max_iter: int = 3000,
         validation_fraction: float = 0.2, batch_size: int = 200, n_threads: int = 1,
         patience: int = 200, weight_dtype: str = 'float16', **common: Any,
     ) -> None:
