@@ -21,7 +21,7 @@ from skill_learner.svr import SVRSkill
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 BAG = BAGS / 'expert_3_1'
-#: Measured LCSS (5 %) from the expert start: SVR 0.89, NN 0.92; floors leave a margin.
+#: Measured LCSS (5 %) from the expert start: SVR 0.89, NN 0.95; floors leave a margin.
 FLOORS = {'svr': 0.85, 'nn': 0.85}
 
 

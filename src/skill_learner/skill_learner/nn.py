@@ -13,11 +13,11 @@ whole batch running to ``max_iter``. Per axis the h with the lowest validation e
 kept. Inference is plain numpy on the kept blocks.
 
 The default ``error_limit`` is 3.5 %, not the paper's 5 %: at 5 % the nets stop as soon as
-they roughly follow the letter. Over seeds 0-4 (bench_seeds' rollouts, 20 perturbed starts
+they roughly follow the letter. Over seeds 0-4 (bench_seeds' rollouts, 40 perturbed starts
 each) 3.5 % raised the mean LCSS on '3' from 92.6 to 95.1 % and on 'ML' from 92.0 to 96.7 %
-(the worst perturbed start 89.8 -> 95.0 %), left the 'b' within noise (89.3 -> 88.9 %: its nets
-run to ``max_iter`` either way) and trained 2-3 times as long (8 / 15 / 20-34 s; the paper's
-57 / 62 / 183 s).
+(the worst perturbed start 89.8 -> 95.0 %) and left the 'b' within noise (89.3 -> 88.9 %).
+Training takes 2-4 times as long (8 / 15 / 20-34 s; the paper's 57 / 62 / 183 s): the 'b' nets
+never reach 3.5 % and run all ``max_iter`` iterations, where they reached 5 % in about 1000.
 
 The kept weights are stored in ``weight_dtype`` (half precision by default: it halves the
 weights; over seeds 0-4 of each letter it moved the predictions by at most 0.5 % of the scaled

@@ -18,7 +18,7 @@ def test_nn_learns_the_letter(fitted):
     assert fitted.hidden_ and all(h in (4, 8, 12, 16) for h in fitted.hidden_)
     # RMS error as a fraction of the scaled target range, per axis, on held-out samples.
     assert max(fitted.val_error_) < 0.1  # predicting the mean gives about 0.3
-    # in m/s over the augmented set: the 5 % limit is an RMS of 5 % of the target span
+    # in m/s over the augmented set: an error limit e is an RMS of e times the target span
     span = fitted.scaler_y_.data_max_ - fitted.scaler_y_.data_min_
     assert fitted.train_rmse_ < 0.1 * span.max()
     assert len(fitted.candidates_) == 12
