@@ -95,8 +95,11 @@ class ForceRenderer:
             self.passivity = PassivityObserver(max_damping=c.max_damping)
             self.timing = AdaptiveTiming(c.timing_gain, c.max_lag)
             self.integral = LeakyIntegral(c.integral_gain, c.integral_leak, c.integral_limit)
+            # The new watchdog knows the inputs the old one had: a parameter change is no outage.
             if self._device is not None:
                 self.watchdog.feed('device', self._device[0])
+            if self.guidance.has_setpoints:
+                self.watchdog.feed('setpoint', self.guidance.last_setpoint_time)
 
     # inputs ------------------------------------------------------------------------------
     def update_device(self, t: float, pos: np.ndarray, vel: np.ndarray) -> bool:

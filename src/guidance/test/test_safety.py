@@ -1,3 +1,4 @@
+from dataclasses import replace
 import math
 
 from hypothesis import given, settings
@@ -123,6 +124,25 @@ def test_force_reaches_zero_within_20ms_of_stale_input(stale_input):
     renderer.tick(t + 0.001, dt)
     renderer.tick(t + 0.2, dt)  # fresh again, then stale again
     assert renderer.stale_outages == 2
+
+
+def test_parameter_change_keeps_the_inputs_fresh_and_ramps_in_again():
+    cfg = RendererConfig(mode='active', stiffness=600.0, damping=0.0, ramp_in=0.05,
+                         passivity=False)
+    renderer = ForceRenderer(cfg)
+    dt, t0 = 0.001, 10.0
+    for k in range(200):  # fresh 100 Hz inputs, hand 5 mm off the path
+        t = t0 + k * dt
+        if k % 10 == 0:
+            renderer.update_device(t, np.zeros(3), np.zeros(3))
+            renderer.update_setpoint(t, np.array([0.005, 0.0, 0.0]), np.zeros(3))
+        renderer.tick(t, dt)
+    assert np.linalg.norm(renderer.tick(t0 + 0.2, dt)) == pytest.approx(3.0, rel=1e-6)
+    renderer.apply_config(replace(cfg, stiffness=400.0))
+    assert renderer.inputs_fresh(t0 + 0.2 + dt)  # before the next setpoint arrives
+    first = np.linalg.norm(renderer.tick(t0 + 0.2 + dt, dt))
+    assert 0.0 < first < 400.0 * 0.005  # the rebuilt ramp starts again from zero
+    assert renderer.stale_outages == 0
 
 
 def test_passive_mode_renders_centring_without_setpoints():
