@@ -91,15 +91,12 @@ class ForceRenderer:
             if hasattr(self, 'safety'):  # the motors do not cool down on a parameter change
                 limiter.heat = self.safety.limiter.heat
             self.safety = SafetyChain(limiter, Ramp(c.ramp_in, c.ramp_out))
-            self.watchdog = Watchdog(c.stale_timeout)
+            # The inputs stay as fresh as they were: a parameter change is no outage.
+            self.watchdog = (self.watchdog.retimed(c.stale_timeout) if hasattr(self, 'watchdog')
+                             else Watchdog(c.stale_timeout))
             self.passivity = PassivityObserver(max_damping=c.max_damping)
             self.timing = AdaptiveTiming(c.timing_gain, c.max_lag)
             self.integral = LeakyIntegral(c.integral_gain, c.integral_leak, c.integral_limit)
-            # The new watchdog knows the inputs the old one had: a parameter change is no outage.
-            if self._device is not None:
-                self.watchdog.feed('device', self._device[0])
-            if self.guidance.has_setpoints:
-                self.watchdog.feed('setpoint', self.guidance.last_setpoint_time)
 
     # inputs ------------------------------------------------------------------------------
     def update_device(self, t: float, pos: np.ndarray, vel: np.ndarray) -> bool:

@@ -130,6 +130,12 @@ class Watchdog:
         if math.isfinite(t):
             self._last[name] = max(t, self._last.get(name, -math.inf))
 
+    def retimed(self, timeout: float) -> Watchdog:
+        """Return a watchdog with ``timeout`` that knows the inputs this one has seen."""
+        dog = Watchdog(timeout, self.required)
+        dog._last = dict(self._last)
+        return dog
+
     def forget(self, name: str) -> None:
         """Drop an input (it becomes stale)."""
         self._last.pop(name, None)
