@@ -157,6 +157,46 @@ def start_skill(graph, subs: dict, timeout: float = 20.0) -> None:
         time.sleep(0.1)
 
 
+def stream_skill(graph, subs: dict, ready: Callable[[dict], bool], what: str,
+                 hold_s: float = 0.0, attempts: int = 3) -> None:
+    """Start the skill; wait until ``ready(received)``, then ``hold_s`` more, still running.
+
+    ``received`` maps each of ``subs``' keys to the messages received since this start. The
+    learner ends its stream when the arm status goes stale, and a stalled machine can starve
+    it of arm status for longer than its stale_timeout before the fault is injected: that is
+    the test's precondition failing, not the property under test, so the skill is started
+    again (at most ``attempts`` times). A stream that ends for any other reason fails.
+    """
+    for _ in range(attempts):
+        end = _stream_once(graph, subs, ready, what, hold_s)
+        if end is None:
+            return
+        assert 'arm status lost' in end['reason'], f'the stream ended before {what}: {end}'
+        print(f'the stream ended before the fault (a stalled machine), started again: {end}')
+    pytest.fail(f'the skill stream ended by a stale arm status in {attempts} attempts')
+
+
+def _stream_once(graph, subs: dict, ready: Callable[[dict], bool], what: str,
+                 hold_s: float) -> dict | None:
+    """One attempt of :func:`stream_skill`: the state that ended the stream, or None."""
+    first = {key: len(messages) for key, messages in subs.items()}
+
+    def received() -> dict[str, list]:
+        return {key: messages[first[key]:] for key, messages in subs.items()}
+
+    def end() -> dict | None:
+        # a restarted learner's 'idle' before this start's 'running' does not count
+        new = states(received()['state'])
+        running = next((i for i, s in enumerate(new) if s['state'] == 'running'), len(new))
+        return next((s for s in new[running:] if s['state'] != 'running'), None)
+
+    start_skill(graph, subs)
+    graph.wait_until(lambda: ready(received()) or end() is not None, 5.0, what)
+    if end() is None:
+        time.sleep(hold_s)
+    return end()
+
+
 def set_parameters(graph, node: str, **values) -> list:
     """Set parameters of a running node through its ~/set_parameters service."""
     request = SetParameters.Request()
@@ -212,11 +252,10 @@ def start_skill_graph(graph, store, guidance: bool = True):
 def test_learner_killed_mid_skill_arm_halts_force_zero_then_restart_reloads(ros_graph,
                                                                             skill_store):
     subs = start_skill_graph(ros_graph, skill_store)
-    start_skill(ros_graph, subs)
-    ros_graph.wait_until(lambda: any(norm3(f.wrench.force) > 0.05 for f in subs['force']),
-                         5.0, 'a guidance force while the skill streams')
+    stream_skill(ros_graph, subs,
+                 lambda new: any(norm3(f.wrench.force) > 0.05 for f in new['force']),
+                 'a guidance force while the skill streams', hold_s=0.3)
     learner = next(p for p in ros_graph.processes if p.name == 'learner')
-    time.sleep(0.3)
     killed = time.time()
     learner.kill()  # SIGKILL: no zero command, no shutdown hook
     ros_graph.processes.remove(learner)  # its death is the point of the test
@@ -238,13 +277,11 @@ def test_learner_killed_mid_skill_arm_halts_force_zero_then_restart_reloads(ros_
     assert figures['zero_force_after_stale_s'] <= 0.02
 
     # restart: a fresh learner reloads the same model and streams again
-    n_cmds = len(subs['cmd'])
     ros_graph.start('skill_learner_node', params=learner_params(skill_store), name='learner2')
     reloaded = trigger(ros_graph, '/skill_learner/load', timeout=30.0)
     assert reloaded.success, reloaded.message
     assert json.loads(reloaded.message)['model_dir'] == str(skill_store['model_dir'])
-    start_skill(ros_graph, subs)
-    ros_graph.wait_until(lambda: len(subs['cmd']) > n_cmds + 30, 5.0, 'the restarted stream')
+    stream_skill(ros_graph, subs, lambda new: len(new['cmd']) > 30, 'the restarted stream')
     ros_graph.wait_until(lambda: states(subs['state'])[-1]['state'] == 'running', 5.0,
                          '/skill/state running after the restart')
 
@@ -278,8 +315,7 @@ def learner_kill_figures(subs: dict, killed: float) -> dict:
 
 def test_arm_killed_learner_stops_streaming_and_says_why(ros_graph, skill_store):
     subs = start_skill_graph(ros_graph, skill_store, guidance=False)
-    start_skill(ros_graph, subs)
-    ros_graph.wait_until(lambda: len(subs['cmd']) > 30, 5.0, 'the skill stream')
+    stream_skill(ros_graph, subs, lambda new: len(new['cmd']) > 30, 'the skill stream')
     arm = next(p for p in ros_graph.processes if p.name == 'arm_sim')
     arm.kill()
     ros_graph.processes.remove(arm)  # its death is the point of the test
