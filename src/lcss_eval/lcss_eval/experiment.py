@@ -398,8 +398,11 @@ class Experiment:
         missing = [exe for exe in NODES if not (Path(sys.prefix) / 'bin' / exe).exists()]
         if missing:
             raise GraphError(f'node executables not installed: {", ".join(missing)}')
-        for name in ('bags', 'trajectories', 'models'):
-            shutil.rmtree(self.out / name, ignore_errors=True)  # this runner's own output
+        # this runner's own output: an earlier run's report would outlive the data it scored
+        for name in ('bags', 'trajectories', 'models', 'figures'):
+            shutil.rmtree(self.out / name, ignore_errors=True)
+        for name in ('report.json', 'report.md'):
+            (self.out / name).unlink(missing_ok=True)
         self.graph = Graph(self.out / 'logs')
         self.progress.say(f'ROS_DOMAIN_ID={self.graph.domain}, logs in {self.out / "logs"}')
         self.haptic_priority, note = haptic_loop_priority(self.args.rt_priority)
@@ -692,6 +695,7 @@ class Experiment:
                 written = rep.write_report(self.report, self.out)
         except (StageError, GraphError) as error:
             p.say(f'FAILED: {error}')
+            self.write_partial_report(str(error))
             return 1
         finally:
             if self.graph is not None:
@@ -701,6 +705,27 @@ class Experiment:
         p.say(f'finished; wrote {", ".join(str(w.relative_to(self.out)) for w in written[:2])}'
               f' and {len(written) - 2} figures in {self.out}')
         return 0
+
+
+    def write_partial_report(self, failure: str) -> None:
+        """After ``failure``, write what the run finished, the report marked incomplete.
+
+        Nothing is written if no letter got as far as its expert recording. The run has
+        failed either way: a report that cannot be written is only said, and the exit status
+        stays the failure's.
+        """
+        if not self.report['letters']:
+            return
+        self.report.update(failed=failure,
+                           elapsed_s=round(time.monotonic() - self.progress.start, 1))
+        try:
+            written = rep.write_report(self.report, self.out)
+        except Exception as error:  # the failure above stays the run's outcome
+            self.progress.say(f'the partial report could not be written: '
+                              f'{type(error).__name__}: {error}')
+            return
+        self.progress.say(f'wrote the partial report (letters {", ".join(self.report["letters"])})'
+                          f' in {written[1]}')
 
 
 def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_permitted

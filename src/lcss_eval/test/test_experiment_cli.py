@@ -55,6 +55,9 @@ def test_the_report_says_how_the_haptic_loop_was_scheduled():
 
 @pytest.mark.ros
 def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
+    (tmp_path / 'out' / 'figures').mkdir(parents=True)  # an earlier run's report
+    for name in ('report.json', 'report.md', 'figures/letter_3.png'):
+        (tmp_path / 'out' / name).write_text('earlier')
     done = subprocess.run(
         [sys.executable, '-m', 'lcss_eval.experiment', '--letters', '3', '--quick',
          '--bags', str(tmp_path / 'no_bags'), '--out', str(tmp_path / 'out')],
@@ -63,7 +66,9 @@ def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
     assert 'FAILED: stage "\'3\': replay the expert demos through mapper and arm" failed' \
         in done.stdout
     assert 'no such trajectory file or bag' in done.stdout
-    assert not (tmp_path / 'out' / 'report.json').exists()
+    # no letter finished: no report, and the earlier one went with the data it scored
+    assert not any((tmp_path / 'out' / name).exists()
+                   for name in ('report.json', 'report.md', 'figures'))
     logs = {p.name for p in (tmp_path / 'out' / 'logs').iterdir()}
     assert {'arm_sim_node.log', 'skill_learner_node.log'} <= logs
 
@@ -134,3 +139,43 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
                                  (t[:1], -np.inf, '1 samples')):
         with pytest.raises(MessagesLost, match=limit):
             check_stream(stamps, begin, 'lost')
+
+
+def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkeypatch, capsys):
+    import json
+
+    from haptic_teleop.graph import GraphError
+    from lcss_eval.experiment import Experiment
+
+    run = Experiment(parse_args(['--letters', '3', 'b', '--out', str(tmp_path)]))
+    scores = {'lcss_5': 0.95, 'lcss_2_5': 0.9, 'dtw': 0.001, 'frechet': 0.002,
+              'endpoint_error_m': 0.0005, 'duration_s': 2.6}
+    finished = {'expert': {'demos': 1, 'duration_s': 2.6, 'raw_bytes': 40960},
+                'learners': {'svr': dict(scores, train_s=3.0, model_bytes=14336)}}
+
+    def run_letter(letter: str) -> None:
+        if letter == 'b':
+            with run.progress("'b': train"):
+                raise GraphError('skill_learner_node exited')
+        run.report['letters'][letter] = finished
+
+    monkeypatch.setattr(run, 'start_graph', lambda: None)
+    monkeypatch.setattr(run, 'run_letter', run_letter)
+    assert run.run() == 1
+    said = capsys.readouterr().out
+    assert 'FAILED: stage "\'b\': train" failed: GraphError: skill_learner_node exited' in said
+    assert 'wrote the partial report (letters 3)' in said
+    report = json.loads((tmp_path / 'report.json').read_text())
+    assert list(report['letters']) == ['3'] and report['letters']['3'] == finished
+    assert report['failed'].endswith('GraphError: skill_learner_node exited')
+    markdown = (tmp_path / 'report.md').read_text()
+    assert ('**Incomplete: the run failed** (stage "\'b\': train" failed: GraphError: '
+            'skill_learner_node exited); this report holds only what it finished.') in markdown
+    assert '| 3 | n/a | 2 | 14.0 | 17 | 40.0 | 27 |' in markdown  # Table I: the SVR finished
+
+    # a run that failed before any letter's expert recording writes no report
+    (tmp_path / 'report.json').unlink()
+    run = Experiment(parse_args(['--letters', 'b', '--out', str(tmp_path)]))
+    monkeypatch.setattr(run, 'start_graph', lambda: None)
+    monkeypatch.setattr(run, 'run_letter', run_letter)
+    assert run.run() == 1 and not (tmp_path / 'report.json').exists()
