@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 import yaml
@@ -44,6 +45,9 @@ pytestmark = pytest.mark.ros
 SKILL = 'fault'
 #: Deep queues so that a busy test process does not lose the messages it measures.
 DEEP = 500
+#: /skill/state as latched, but every state kept: one ends a stream right after the 'running'.
+DEEP_LATCHED = QoSProfile(history=LATCHED_QOS.history, depth=DEEP,
+                          reliability=LATCHED_QOS.reliability, durability=LATCHED_QOS.durability)
 #: A force below this (N) is zero (the ramp-out may leave a few ulp for one tick).
 ZERO_FORCE = 1e-9
 
@@ -167,12 +171,14 @@ def stream_skill(graph, subs: dict, ready: Callable[[dict], bool], what: str,
     the test's precondition failing, not the property under test, so the skill is started
     again (at most ``attempts`` times). A stream that ends for any other reason fails.
     """
-    for _ in range(attempts):
+    for attempt in range(1, attempts + 1):
         end = _stream_once(graph, subs, ready, what, hold_s)
         if end is None:
             return
         assert 'arm status lost' in end['reason'], f'the stream ended before {what}: {end}'
-        print(f'the stream ended before the fault (a stalled machine), started again: {end}')
+        print(f'attempt {attempt} of {attempts}: the stream ended before the fault (a stalled '
+              f'machine): {end}')
+        time.sleep(0.3)  # guidance's force of the ended stream ramps out (stale after 0.1 s)
     pytest.fail(f'the skill stream ended by a stale arm status in {attempts} attempts')
 
 
@@ -180,9 +186,13 @@ def _stream_once(graph, subs: dict, ready: Callable[[dict], bool], what: str,
                  hold_s: float) -> dict | None:
     """One attempt of :func:`stream_skill`: the state that ended the stream, or None."""
     first = {key: len(messages) for key, messages in subs.items()}
+    began = time.time()
 
     def received() -> dict[str, list]:
-        return {key: messages[first[key]:] for key, messages in subs.items()}
+        # the stamped streams: only what was stamped since this start (not late arrivals)
+        return {key: messages[first[key]:] if key == 'state' else
+                [m for m in messages[first[key]:] if stamp_s(m) >= began]
+                for key, messages in subs.items()}
 
     def end() -> dict | None:
         # a restarted learner's 'idle' before this start's 'running' does not count
@@ -236,7 +246,7 @@ def start_skill_graph(graph, store, guidance: bool = True):
         'twist': graph.subscribe('/arm/ee_twist', TwistStamped, DEEP),
         'pose': graph.subscribe('/arm/ee_pose', PoseStamped, DEEP),
         'target': graph.subscribe('/skill/target', PoseStamped, DEEP),
-        'state': graph.subscribe('/skill/state', String, LATCHED_QOS),
+        'state': graph.subscribe('/skill/state', String, DEEP_LATCHED),
     }
     if guidance:
         subs['force'] = graph.subscribe('/omni/force', WrenchStamped, DEEP)
@@ -317,9 +327,11 @@ def test_arm_killed_learner_stops_streaming_and_says_why(ros_graph, skill_store)
     subs = start_skill_graph(ros_graph, skill_store, guidance=False)
     stream_skill(ros_graph, subs, lambda new: len(new['cmd']) > 30, 'the skill stream')
     arm = next(p for p in ros_graph.processes if p.name == 'arm_sim')
+    running = len(subs['state'])
     arm.kill()
     ros_graph.processes.remove(arm)  # its death is the point of the test
-    ros_graph.wait_until(lambda: states(subs['state'])[-1]['state'] == 'error', 2.0,
+    ros_graph.wait_until(lambda: any(s['state'] == 'error'
+                                     for s in states(subs['state'][running:])), 2.0,
                          '/skill/state error after the arm died')
     time.sleep(0.3)
     state = states(subs['state'])[-1]

@@ -156,7 +156,9 @@ def test_writing_surface_holds_the_stylus_on_the_paper(ros_graph) -> None:
                                          'writing_surface': True, 'publish_rate': 500.0})
     ros_graph.wait_for_topic('/omni/pose')
     pub = ros_graph.node.create_publisher(WrenchStamped, '/omni/force', 10)
-    poses = ros_graph.subscribe('/omni/pose', PoseStamped)
+    # a late tick delivers the samples it caught up on at once: a queue deeper than such a
+    # burst keeps them all (depth 10 lost samples in one CI run, a median period of 3.5 ms)
+    poses = ros_graph.subscribe('/omni/pose', PoseStamped, 500)
     ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 10, 'force subscriber')
     deadline = time.monotonic() + 0.4
     while time.monotonic() < deadline:  # pressing down and sideways
@@ -167,9 +169,7 @@ def test_writing_surface_holds_the_stylus_on_the_paper(ros_graph) -> None:
         time.sleep(0.01)
     time.sleep(0.05)
     stamps = [p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for p in poses[-101:]]
-    # 500 Hz asked, 100 Hz the default: on a loaded host the timer fires late (a median of
-    # 3.5 ms in one CI run); the rate's precision is bench_loop's to measure
-    assert 0.0015 < np.median(np.diff(stamps)) < 0.006
+    assert np.median(np.diff(stamps)) == pytest.approx(0.002, abs=5e-4)  # 500 Hz
     assert min(xyz(p)[2] for p in poses) == 0.0 and xyz(poses[-1])[0] > 0.005  # it slides
 
 

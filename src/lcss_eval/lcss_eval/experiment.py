@@ -11,7 +11,8 @@ alternates guided trials, after each of which its plan moves toward what it felt
 unguided ones (``--training-trials``); lcss_evaluator's ~/evaluate scores every recording
 against the expert. Then out/report.json, out/report.md, out/figures/ and out/trajectories/
 are written and Tables I-III are printed beside the paper's numbers. Any dead node or failed
-stage stops the run with a non-zero exit and says which stage failed and why.
+stage stops the run with a non-zero exit and says which stage failed and why; the report of
+what it finished is still written, marked incomplete (:meth:`Experiment.write_partial_report`).
 """
 
 from __future__ import annotations
@@ -685,6 +686,7 @@ class Experiment:
     def run(self) -> int:
         """Run the whole experiment; 0 on success, 1 (naming the failed stage) on failure."""
         p = self.progress
+        failure = ''
         try:
             with p('start the node graph'):
                 self.start_graph()
@@ -695,17 +697,18 @@ class Experiment:
                 written = rep.write_report(self.report, self.out)
         except (StageError, GraphError) as error:
             p.say(f'FAILED: {error}')
-            self.write_partial_report(str(error))
-            return 1
+            failure = str(error)
         finally:
             if self.graph is not None:
                 self.graph.close()
+        if failure:
+            self.write_partial_report(failure)  # the nodes are stopped: this may take a while
+            return 1
         print()
         print(rep.tables_markdown(self.report))
         p.say(f'finished; wrote {", ".join(str(w.relative_to(self.out)) for w in written[:2])}'
               f' and {len(written) - 2} figures in {self.out}')
         return 0
-
 
     def write_partial_report(self, failure: str) -> None:
         """After ``failure``, write what the run finished, the report marked incomplete.

@@ -7,8 +7,10 @@ robot's scores (``lcss_5``, ``lcss_2_5``, ``dtw``, ``frechet``, ``endpoint_error
 (score dicts, the novice guided by that learner's skill) and ``no_time`` (the same learner
 trained without the time input: its scores, ``duration_s`` and ``stopped``). A letter's
 ``novice_training`` (learning over trials) holds the guiding ``skill``, the ``learning_rate``
-and ``trials``: per trial the score dicts ``guided`` and ``unguided_after``. Trajectories are
-in out/trajectories/<letter>_<role>.npz (t, xyz; see :mod:`lcss_eval.trajectory_io`).
+and ``trials``: per trial the score dicts ``guided`` and ``unguided_after``. A failed run's
+report also has ``failed`` (the failed stage and why) and holds only what the run finished.
+Trajectories are in out/trajectories/<letter>_<role>.npz (t, xyz; see
+:mod:`lcss_eval.trajectory_io`).
 """
 
 from __future__ import annotations

@@ -1,12 +1,14 @@
 """skill_experiment fails loudly: non-zero exit naming the stage and the reason."""
 
+import json
 import subprocess
 import sys
 
 import pytest
 
-from haptic_teleop.graph import param_arg
+from haptic_teleop.graph import GraphError, param_arg
 from lcss_eval.experiment import (
+    Experiment,
     guidance_params,
     haptic_loop_priority,
     loop_priorities,
@@ -89,7 +91,6 @@ class StubGraph:
 def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
     from lcss_eval.experiment import (
         SKILL_ATTEMPTS,
-        Experiment,
         MessagesLost,
         RecordingLate,
         SkillLost,
@@ -142,11 +143,6 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
 
 
 def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkeypatch, capsys):
-    import json
-
-    from haptic_teleop.graph import GraphError
-    from lcss_eval.experiment import Experiment
-
     run = Experiment(parse_args(['--letters', '3', 'b', '--out', str(tmp_path)]))
     scores = {'lcss_5': 0.95, 'lcss_2_5': 0.9, 'dtw': 0.001, 'frechet': 0.002,
               'endpoint_error_m': 0.0005, 'duration_s': 2.6}
@@ -154,7 +150,8 @@ def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkey
                 'learners': {'svr': dict(scores, train_s=3.0, model_bytes=14336)}}
 
     def run_letter(letter: str) -> None:
-        if letter == 'b':
+        if letter == 'b':  # its expert recorded, its first training failed
+            run.report['letters']['b'] = {'expert': finished['expert'], 'learners': {}}
             with run.progress("'b': train"):
                 raise GraphError('skill_learner_node exited')
         run.report['letters'][letter] = finished
@@ -166,16 +163,22 @@ def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkey
     assert 'FAILED: stage "\'b\': train" failed: GraphError: skill_learner_node exited' in said
     assert 'wrote the partial report (letters 3)' in said
     report = json.loads((tmp_path / 'report.json').read_text())
-    assert list(report['letters']) == ['3'] and report['letters']['3'] == finished
+    assert list(report['letters']) == ['3', 'b'] and report['letters']['3'] == finished
     assert report['failed'].endswith('GraphError: skill_learner_node exited')
     markdown = (tmp_path / 'report.md').read_text()
     assert ('**Incomplete: the run failed** (stage "\'b\': train" failed: GraphError: '
             'skill_learner_node exited); this report holds only what it finished.') in markdown
     assert '| 3 | n/a | 2 | 14.0 | 17 | 40.0 | 27 |' in markdown  # Table I: the SVR finished
+    assert '| b | n/a | 4 | n/a | 14 | 40.0 | 22 |' in markdown  # no model yet
 
     # a run that failed before any letter's expert recording writes no report
     (tmp_path / 'report.json').unlink()
-    run = Experiment(parse_args(['--letters', 'b', '--out', str(tmp_path)]))
+    run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path)]))
+
+    def replay_failed(letter: str) -> None:
+        with run.progress(f"'{letter}': replay the expert demos through mapper and arm"):
+            raise GraphError('bag_player_node exited')
+
     monkeypatch.setattr(run, 'start_graph', lambda: None)
-    monkeypatch.setattr(run, 'run_letter', run_letter)
+    monkeypatch.setattr(run, 'run_letter', replay_failed)
     assert run.run() == 1 and not (tmp_path / 'report.json').exists()
