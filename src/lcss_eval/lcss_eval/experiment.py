@@ -98,6 +98,12 @@ LEAD_IN_SLACK_S = 0.05
 HELD_TOL_M = 1e-5
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
+#: The recorder's segment (s): longer than any trial, so a trial's bag is finished once, after
+#: its streams end. Finishing a segment takes the recorder 30-40 ms of CPU, and it runs lowest
+#: in the real-time loop: in one main job, with 2 s segments, the recorder of each of the four
+#: lost trials stopped receiving at 1.7-2.3 s into the bag, for 0.2-0.7 s, and lost messages.
+#: A killed recorder loses the trial either way.
+RECORD_SEGMENT_S = 60.0
 #: Attempts of a trial that was lost (:class:`TrialLost`: a stale arm status, lost messages):
 #: on a host that slowed 1.5-2 times up to half the guided trials were, and a fresh-clone CI
 #: run lost all 5 attempts of one.
@@ -411,7 +417,8 @@ class Experiment:
         data = str(self.out)
         self.graph.start('arm_sim_node', {'data_root': data})
         self.graph.start('workspace_mapper_node', {'enabled': False})
-        self.graph.start('bag_recorder_node', {'data_root': data, 'topics': RECORD_TOPICS})
+        self.graph.start('bag_recorder_node', {'data_root': data, 'topics': RECORD_TOPICS,
+                                               'segment_s': RECORD_SEGMENT_S})
         self.graph.start('bag_player_node', {'data_root': str(self.bags),
                                              'topics': ['/omni/pose', '/omni/twist']})
         self.graph.start('skill_learner_node', {'data_root': data,

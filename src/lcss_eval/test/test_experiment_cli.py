@@ -161,7 +161,7 @@ def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkey
     assert run.run() == 1
     said = capsys.readouterr().out
     assert 'FAILED: stage "\'b\': train" failed: GraphError: skill_learner_node exited' in said
-    assert 'wrote the partial report (letters 3)' in said
+    assert 'wrote the partial report (letters 3, b)' in said
     report = json.loads((tmp_path / 'report.json').read_text())
     assert list(report['letters']) == ['3', 'b'] and report['letters']['3'] == finished
     assert report['failed'].endswith('GraphError: skill_learner_node exited')
