@@ -5,9 +5,8 @@ bag_recorder writes on one thread; while it finishes a segment (the MCAP file cl
 metadata read back and the bag's rewritten) nothing else is recorded, and under real-time
 scheduling the recorder runs below the rest of the loop. This script writes ``--seconds`` of a
 novice trial's streams (500 Hz /omni/pose and /omni/force, 100 Hz /skill/target, real CDR) in
-2 s segments, ``--repeats`` times, with PyYAML's libyaml parser and emitter (what bag_io uses
-when PyYAML has them) and with its pure-Python ones, side by side. Prints a table and writes
-``bench_bag_writer.json`` into ``--out``.
+2 s segments, ``--repeats`` times. Prints the figures and writes ``bench_bag_writer.json`` into
+``--out``.
 """
 
 from __future__ import annotations
@@ -19,14 +18,11 @@ import tempfile
 import time
 
 import numpy as np
-import yaml
 
 from haptic_teleop import bag_io
 from haptic_teleop.files import write_text_atomically
 
 RATES_HZ = {'/omni/pose': 500, '/omni/force': 500, '/skill/target': 100}
-YAML_CODECS = {'libyaml': (getattr(yaml, 'CSafeLoader', None), getattr(yaml, 'CSafeDumper', None)),
-               'python': (yaml.SafeLoader, yaml.SafeDumper)}
 
 
 def pose_cdr() -> bytes:
@@ -66,30 +62,24 @@ def write_once(seconds: float, data: bytes) -> dict:
 
 
 def main() -> int:
-    """Run the comparison and write the JSON."""
+    """Write the bags and the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=8.0, help='message time per bag')
-    parser.add_argument('--repeats', type=int, default=5, help='bags per YAML codec')
+    parser.add_argument('--repeats', type=int, default=5, help='bags written')
     parser.add_argument('--out', default='out/bench', help='directory of the JSON')
     args = parser.parse_args()
     data = pose_cdr()
-    codecs = {name: pair for name, pair in YAML_CODECS.items() if None not in pair}
-    runs: dict[str, dict[str, list[float]]] = {name: {'plain': [], 'finishing': []}
-                                               for name in codecs}
-    for _ in range(args.repeats):  # interleaved: a noisy machine slows both alike
-        for name, (loader, dumper) in codecs.items():
-            bag_io.YAML_LOADER, bag_io.YAML_DUMPER = loader, dumper
-            for key, times in write_once(args.seconds, data).items():
-                runs[name][key] += times
-    result = {name: {'write_mean_us': 1e6 * float(np.mean(r['plain'])),
-                     'finish_median_ms': 1e3 * float(np.median(r['finishing'])),
-                     'finish_max_ms': 1e3 * float(np.max(r['finishing'])),
-                     'finishes': len(r['finishing'])} for name, r in runs.items()}
-    print('| YAML | write mean (us) | segment finish median / max (ms) | finishes |')
-    print('|---|---|---|---|')
-    for name, r in result.items():
-        print(f"| {name} | {r['write_mean_us']:.1f} | {r['finish_median_ms']:.1f} / "
-              f"{r['finish_max_ms']:.1f} | {r['finishes']} |")
+    runs: dict[str, list[float]] = {'plain': [], 'finishing': []}
+    for _ in range(args.repeats):
+        for key, times in write_once(args.seconds, data).items():
+            runs[key] += times
+    result = {'write_mean_us': 1e6 * float(np.mean(runs['plain'])),
+              'finish_median_ms': 1e3 * float(np.median(runs['finishing'])),
+              'finish_max_ms': 1e3 * float(np.max(runs['finishing'])),
+              'finishes': len(runs['finishing'])}
+    print(f"write mean {result['write_mean_us']:.1f} us; segment finish median "
+          f"{result['finish_median_ms']:.1f} ms, max {result['finish_max_ms']:.1f} ms "
+          f"({result['finishes']} finishes)")
     out = Path(args.out)
     write_text_atomically(out / 'bench_bag_writer.json', json.dumps(
         {'seconds': args.seconds, 'repeats': args.repeats, 'result': result}, indent=2) + '\n')

@@ -25,10 +25,6 @@ from haptic_teleop.files import write_text_atomically
 from haptic_teleop.trajectory import Trajectory
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-#: libyaml's parser and emitter where PyYAML has them: a segment's metadata is read and the
-#: bag's rewritten while the recorder finishes a segment, 30 ms in pure Python on 2 cores.
-YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
 TWIST_TYPE = 'geometry_msgs/msg/TwistStamped'
 
@@ -48,8 +44,7 @@ class Record:
 
 
 def _metadata_of(bag_dir: Path) -> dict:
-    text = (bag_dir / 'metadata.yaml').read_text()
-    return yaml.load(text, Loader=YAML_LOADER)['rosbag2_bagfile_information']
+    return yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
 
 
 class BagWriter:
@@ -148,8 +143,7 @@ class BagWriter:
                 for name in topic_meta
             ],
         )
-        text = yaml.dump({'rosbag2_bagfile_information': merged}, Dumper=YAML_DUMPER,
-                         sort_keys=False)
+        text = yaml.safe_dump({'rosbag2_bagfile_information': merged}, sort_keys=False)
         write_text_atomically(self.path / 'metadata.yaml', text)
 
     def close(self) -> None:

@@ -99,7 +99,7 @@ HELD_TOL_M = 1e-5
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: The recorder's segment (s): longer than any trial, so a trial's bag is finished once, after
-#: its streams end. Finishing a segment takes the recorder 30-40 ms of CPU, and it runs lowest
+#: its streams end. Finishing a segment takes the recorder 26-38 ms of CPU, and it runs lowest
 #: in the real-time loop: in one main job, with 2 s segments, the recorder of each of the four
 #: lost trials stopped receiving at 1.7-2.3 s into the bag, for 0.2-0.7 s, and lost messages.
 #: A killed recorder loses the trial either way.
