@@ -2,11 +2,12 @@
 """Cost of bag_io.BagWriter: the mean write and the write that finishes a segment.
 
 bag_recorder writes on one thread; while it finishes a segment (the MCAP file closed, its
-metadata read back and the bag's rewritten) nothing else is recorded, and under real-time
-scheduling the recorder runs below the rest of the loop. This script writes ``--seconds`` of a
-novice trial's streams (500 Hz /omni/pose and /omni/force, 100 Hz /skill/target, real CDR) in
-2 s segments, ``--repeats`` times. Prints the figures and writes ``bench_bag_writer.json`` into
-``--out``.
+metadata read back, the bag's rewritten and synced) it writes nothing else (its subscriptions'
+queues hold what arrives), and under real-time scheduling the recorder runs below the rest of
+the loop. This script writes ``--seconds`` of a novice trial's streams (500 Hz /omni/pose and
+/omni/force, 100 Hz /skill/target, real CDR) in 2 s segments into the temporary directory,
+``--repeats`` times, and times each write (wall clock). Prints the figures and writes
+``bench_bag_writer.json`` into ``--out``.
 """
 
 from __future__ import annotations
@@ -22,37 +23,47 @@ import numpy as np
 from haptic_teleop import bag_io
 from haptic_teleop.files import write_text_atomically
 
-RATES_HZ = {'/omni/pose': 500, '/omni/force': 500, '/skill/target': 100}
+WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
+
+#: Topic: (rate, type) of a novice trial's recorded streams.
+STREAMS = {'/omni/pose': (500, bag_io.POSE_TYPE), '/omni/force': (500, WRENCH_TYPE),
+           '/skill/target': (100, bag_io.POSE_TYPE)}
 
 
-def pose_cdr() -> bytes:
-    """One serialised geometry_msgs/PoseStamped."""
+def stream_cdr() -> dict[str, bytes]:
+    """One serialised message per topic of :data:`STREAMS`."""
     types = bag_io.TYPESTORE.types
     header = types['std_msgs/msg/Header'](
         stamp=types['builtin_interfaces/msg/Time'](sec=1, nanosec=2), frame_id='omni')
-    pose = types['geometry_msgs/msg/Pose'](
-        position=types['geometry_msgs/msg/Point'](x=0.1, y=0.2, z=0.0),
-        orientation=types['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))
-    msg = types[bag_io.POSE_TYPE](header=header, pose=pose)
-    return bytes(bag_io.TYPESTORE.serialize_cdr(msg, bag_io.POSE_TYPE))
+    vector = types['geometry_msgs/msg/Vector3'](x=0.1, y=0.2, z=0.3)
+    messages = {
+        bag_io.POSE_TYPE: types[bag_io.POSE_TYPE](header=header, pose=types[
+            'geometry_msgs/msg/Pose'](
+            position=types['geometry_msgs/msg/Point'](x=0.1, y=0.2, z=0.0),
+            orientation=types['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))),
+        WRENCH_TYPE: types[WRENCH_TYPE](header=header, wrench=types['geometry_msgs/msg/Wrench'](
+            force=vector, torque=vector)),
+    }
+    return {topic: bytes(bag_io.TYPESTORE.serialize_cdr(messages[msgtype], msgtype))
+            for topic, (_, msgtype) in STREAMS.items()}
 
 
-def write_once(seconds: float, data: bytes) -> dict:
+def write_once(seconds: float, data: dict[str, bytes]) -> dict[str, list[float]]:
     """Write one bag; the per-write times (s) of ordinary writes and of segment finishes."""
     step_ns = 2_000_000  # the fastest stream's period
     start_ns, steps = 10**18, int(seconds * 500)
     plain, finishing = [], []
     with tempfile.TemporaryDirectory() as tmp:
         writer = bag_io.BagWriter(Path(tmp) / 'bag', segment_s=2.0)
-        for topic in RATES_HZ:
-            writer.add_topic(topic, bag_io.POSE_TYPE)
+        for topic, (_, msgtype) in STREAMS.items():
+            writer.add_topic(topic, msgtype)
         for k in range(steps):
-            for topic, rate in RATES_HZ.items():
+            for topic, (rate, _) in STREAMS.items():
                 if k % (500 // rate):
                     continue
                 segments = len(writer._segments)
                 began = time.perf_counter()
-                writer.write(topic, start_ns + k * step_ns, data)
+                writer.write(topic, start_ns + k * step_ns, data[topic])
                 took = time.perf_counter() - began
                 (finishing if len(writer._segments) > segments else plain).append(took)
         began = time.perf_counter()
@@ -68,7 +79,7 @@ def main() -> int:
     parser.add_argument('--repeats', type=int, default=5, help='bags written')
     parser.add_argument('--out', default='out/bench', help='directory of the JSON')
     args = parser.parse_args()
-    data = pose_cdr()
+    data = stream_cdr()
     runs: dict[str, list[float]] = {'plain': [], 'finishing': []}
     for _ in range(args.repeats):
         for key, times in write_once(args.seconds, data).items():

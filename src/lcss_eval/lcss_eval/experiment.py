@@ -99,9 +99,11 @@ HELD_TOL_M = 1e-5
 #: Rest recorded before each motion starts (trimmed later): the recorder is surely running.
 RECORD_LEAD_S = 0.5
 #: The recorder's segment (s): longer than any trial, so a trial's bag is finished once, after
-#: its streams end. Finishing a segment takes the recorder 26-38 ms of CPU, and it runs lowest
-#: in the real-time loop: in one main job, with 2 s segments, the recorder of each of the four
-#: lost trials stopped receiving at 1.7-2.3 s into the bag, for 0.2-0.7 s, and lost messages.
+#: its streams end, and the recorder, lowest in the real-time loop, does no file work while
+#: a trial's streams run (a finish takes 26-38 ms, scripts/bench_bag_writer.py). In one main
+#: job with 2 s segments the recorder of each of the four lost trials stopped receiving for
+#: 0.2-0.7 s around its first segment's end; that the finish caused it is not shown (the next
+#: main job, on a host whose steal time rose, lost all attempts of a training session anyway).
 #: A killed recorder loses the trial either way.
 RECORD_SEGMENT_S = 60.0
 #: Attempts of a trial that was lost (:class:`TrialLost`: a stale arm status, lost messages):
