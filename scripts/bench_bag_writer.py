@@ -44,7 +44,7 @@ def stream_cdr() -> dict[str, bytes]:
         WRENCH_TYPE: types[WRENCH_TYPE](header=header, wrench=types['geometry_msgs/msg/Wrench'](
             force=vector, torque=vector)),
     }
-    return {topic: bytes(bag_io.TYPESTORE.serialize_cdr(messages[msgtype], msgtype))
+    return {topic: bag_io.serialize(messages[msgtype], msgtype)
             for topic, (_, msgtype) in STREAMS.items()}
 
 

@@ -702,8 +702,7 @@ class Experiment:
             for letter in self.args.letters:
                 self.run_letter(letter)
             with p('write the report'):
-                self.report['elapsed_s'] = round(time.monotonic() - p.start, 1)
-                written = rep.write_report(self.report, self.out)
+                written = self.write_report()
         except (StageError, GraphError) as error:
             p.say(f'FAILED: {error}')
             failure = str(error)
@@ -719,6 +718,11 @@ class Experiment:
               f' and {len(written) - 2} figures in {self.out}')
         return 0
 
+    def write_report(self) -> list[Path]:
+        """Write the report and its figures as they stand (with the run's elapsed time)."""
+        self.report['elapsed_s'] = round(time.monotonic() - self.progress.start, 1)
+        return rep.write_report(self.report, self.out)
+
     def write_partial_report(self, failure: str) -> None:
         """After ``failure``, write what the run finished, the report marked incomplete.
 
@@ -728,10 +732,9 @@ class Experiment:
         """
         if not self.report['letters']:
             return
-        self.report.update(failed=failure,
-                           elapsed_s=round(time.monotonic() - self.progress.start, 1))
+        self.report['failed'] = failure
         try:
-            written = rep.write_report(self.report, self.out)
+            written = self.write_report()
         except Exception as error:  # the failure above stays the run's outcome
             self.progress.say(f'the partial report could not be written: '
                               f'{type(error).__name__}: {error}')
