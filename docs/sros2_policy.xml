@@ -70,6 +70,7 @@
             <service>~/get_type_description</service>
             <service>~/start</service>
             <service>~/stop</service>
+            <service>~/forget</service>
           </services>
         </profile>
       </profiles>
@@ -295,6 +296,7 @@
             <service>/arm_sim/save_ink</service>
             <service>/omni_device/start</service>
             <service>/omni_device/stop</service>
+            <service>/omni_device/forget</service>
             <service>/bag_recorder/start</service>
             <service>/bag_recorder/stop</service>
             <service>/bag_player/play</service>

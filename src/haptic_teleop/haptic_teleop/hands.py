@@ -157,13 +157,15 @@ class NoviceLearning:
     was off), nor does one guided through a part of the letter only (it would squeeze the
     whole plan into that part). Where the hand agrees
     with the field, near the letter's end of a trained novice, the force is small: the
-    guidance is still there, so the force does not end the lesson.
+    guidance is still there, so the force does not end the lesson. :meth:`forget_trial`
+    undoes the last trial's lesson (a trial that is repeated: its recording was lost).
     """
 
     def __init__(self, text: str, seed: int) -> None:
         self.text, self.seed = text, seed
         self.plan = novice_template(text, seed)
         self.trials = 0
+        self._before_trial = (self.plan, self.trials)
         self._samples: list[tuple[float, float, float, float]] = []
         self._guided = 0
         self._window = (0.0, 0.0)
@@ -172,6 +174,7 @@ class NoviceLearning:
     def hand(self, start: np.ndarray | None = None) -> NoviceHand:
         """Return the hand of the next trial: it writes the current plan, after a reach."""
         hand = NoviceHand(self.text, self.seed, start, plan=self.plan)
+        self._before_trial = (self.plan, self.trials)
         self._samples, self._guided = [], 0
         self._window = (hand.letter_start,
                         hand.letter_start + FELT_HORIZON * self.plan.duration)
@@ -202,6 +205,17 @@ class NoviceLearning:
         self.plan = adapt_template(self.plan, Trajectory(samples[:, 0], samples[:, 1:]), rate)
         self.trials += 1
         return True, float(samples[-1, 0] - samples[0, 0])
+
+    def forget_trial(self) -> bool:
+        """Undo what the last trial (since :meth:`hand`) taught; whether it had taught any.
+
+        The plan and the count of lessons are those the trial began with; what it felt so far
+        is dropped. Calling it again changes nothing more.
+        """
+        taught = self.trials != self._before_trial[1]
+        self.plan, self.trials = self._before_trial
+        self._samples, self._guided = [], 0
+        return taught
 
 
 def _at_phase(traj: Trajectory, tau: np.ndarray) -> np.ndarray:

@@ -18,7 +18,8 @@ device's force guided the hand through at least half its letter, its plan of the
 that fraction toward the path it felt from the letter's start to the trial's end (call
 ~/stop when the guidance ends). The plan is kept until the node restarts or
 ``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned from, ~/stop's
-whether it learned and from how many seconds of the letter (``felt_s``).
+whether it learned and from how many seconds of the letter (``felt_s``). ~/forget, after a
+trial, undoes what that trial taught (an experiment repeats a trial whose recording was lost).
 """
 
 from __future__ import annotations
@@ -119,6 +120,7 @@ class OmniDeviceNode(Node):
         self._forces = ros_util.PolledStream(self, WrenchStamped, '/omni/force', 'wrench.force')
         self.create_service(Trigger, '~/start', self._on_start)
         self.create_service(Trigger, '~/stop', self._on_stop)
+        self.create_service(Trigger, '~/forget', self._on_forget)
         if self.hand_kind == 'relay':
             self.create_subscription(PoseStamped, relay_topic, self._on_relay,
                                      ros_util.STREAM_QOS)
@@ -200,6 +202,22 @@ class OmniDeviceNode(Node):
         response.success = True
         response.message = json.dumps({'stopped': was, 'learned': learned,
                                        'felt_s': round(felt, 3)})
+        return response
+
+    def _on_forget(self, request, response):
+        response.success = False
+        if self.hand is not None:
+            response.message = 'a trial is under way; call ~/stop first'
+        elif self.learning is None:
+            response.message = 'no novice trial to forget'
+        else:
+            forgot = self.learning.forget_trial()
+            if forgot:
+                self.get_logger().info(
+                    f'the novice forgot its last trial: {self.learning.trials} learned from')
+            response.success = True
+            response.message = json.dumps({'forgot': forgot,
+                                           'trials_learned': self.learning.trials})
         return response
 
     def _new_hand(self, glyph: str, seed: int) -> ImpedanceHand:

@@ -153,6 +153,31 @@ def test_novice_learns_only_from_guided_trials_and_only_the_letter() -> None:
     assert learning.end_trial(0.5) == (False, 0.0)  # a trial that felt nothing
 
 
+def test_a_forgotten_trial_leaves_the_novice_as_it_began_that_trial() -> None:
+    learning = NoviceLearning('3', 1)
+    own = learning.plan
+    felt = expert_trajectory('3', 0, rate_hz=1000.0)
+    learning.hand()
+    feel_path(learning, felt, 0.0, 1.0)
+    assert learning.end_trial(0.5)[0]
+    lesson = learning.plan
+    assert learning.forget_trial() is True
+    assert learning.plan is own and learning.trials == 0
+    assert learning.forget_trial() is False and learning.plan is own
+    # The repeated trial teaches what the lost one did; an unguided trial after it, lost
+    # too, takes nothing of that lesson with it.
+    learning.hand()
+    feel_path(learning, felt, 0.0, 1.0)
+    assert learning.end_trial(0.5)[0]
+    np.testing.assert_array_equal(learning.plan.pos, lesson.pos)
+    learning.hand()
+    feel_path(learning, felt, 0.0, 0.0)
+    assert learning.forget_trial() is False
+    assert learning.trials == 1
+    np.testing.assert_array_equal(learning.plan.pos, lesson.pos)
+    assert learning.end_trial(0.5) == (False, 0.0)  # what it felt before was dropped
+
+
 def test_a_hand_led_to_the_start_while_resting_learns_the_start_not_the_move() -> None:
     learning = NoviceLearning('b', 1)
     own = learning.plan

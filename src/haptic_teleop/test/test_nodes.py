@@ -116,25 +116,29 @@ def test_device_force_nan_and_stale_handling(ros_graph) -> None:
 
 
 @pytest.mark.ros
-def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
+def test_learning_novice_learns_from_a_guided_trial_only_and_forgets_on_request(ros_graph) -> None:
     ros_graph.start('omni_device_node', {'hand': 'novice', 'glyph': '3', 'seed': 1,
                                          'learning_rate': 0.5})
     ros_graph.wait_for_topic('/omni/pose')
     node = ros_graph.node
     pub = node.create_publisher(WrenchStamped, '/omni/force', 10)
     ros_graph.wait_until(lambda: pub.get_subscription_count() > 0, 10, 'force subscriber')
+
+    def guide(trial: dict) -> dict:
+        """Guide the hand for 3 s of its letter (well beyond half its plan); end the trial."""
+        deadline = time.monotonic() + trial['writing_onset'] + 3.0
+        msg = WrenchStamped()
+        msg.wrench.force.y = 0.5
+        while time.monotonic() < deadline:
+            msg.header.stamp = now_stamp(node)
+            pub.publish(msg)
+            time.sleep(0.01)
+        return json.loads(ros_graph.call('/omni_device/stop', Trigger).message)
+
     first = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert first['trials_learned'] == 0
-    # Guide the hand for 3 s of its letter (well beyond half its plan), then end the trial:
-    # the plan moves halfway to what the hand felt from the letter's start to ~/stop.
-    deadline = time.monotonic() + first['writing_onset'] + 3.0
-    msg = WrenchStamped()
-    msg.wrench.force.y = 0.5
-    while time.monotonic() < deadline:
-        msg.header.stamp = now_stamp(node)
-        pub.publish(msg)
-        time.sleep(0.01)
-    stopped = json.loads(ros_graph.call('/omni_device/stop', Trigger).message)
+    # the plan moves halfway to what the hand felt from the letter's start to ~/stop
+    stopped = guide(first)
     assert stopped['learned'] is True
     rest = first['writing_onset'] - (first['duration'] - first['letter_duration'])
     # the node starts its hand when the request arrives, a little before this client sees the
@@ -148,6 +152,17 @@ def test_learning_novice_learns_from_a_guided_trial_only(ros_graph) -> None:
     assert json.loads(ros_graph.call('/omni_device/stop', Trigger).message)['learned'] is False
     third = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert third['trials_learned'] == 1
+    # ~/forget undoes the last trial's lesson, once the trial has ended
+    refused = ros_graph.call('/omni_device/forget', Trigger)
+    assert not refused.success and 'call ~/stop first' in refused.message
+    assert guide(third)['learned'] is True
+    forgot = [json.loads(ros_graph.call('/omni_device/forget', Trigger).message)
+              for _ in range(2)]
+    assert forgot == [{'forgot': True, 'trials_learned': 1},
+                      {'forgot': False, 'trials_learned': 1}]
+    fourth = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
+    assert fourth['trials_learned'] == 1
+    assert fourth['letter_duration'] == second['letter_duration']
 
 
 @pytest.mark.ros

@@ -377,10 +377,12 @@ class Experiment:
             raise SkillLost(f'skill_learner stopped with an error: {state.get("reason")}')
         return duration, ended
 
-    def retrying(self, what: str, trial):
+    def retrying(self, what: str, trial, session: bool = False):
         """Run ``trial()``, repeated when it was lost (:class:`TrialLost`).
 
-        At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report.
+        At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report. A
+        lost trial's device is stopped, but in a training ``session`` it keeps running: its
+        novice forgets what the lost trial taught it, and keeps what the trials before did.
         """
         from std_srvs.srv import Trigger
 
@@ -391,7 +393,11 @@ class Experiment:
             except TrialLost as error:
                 # Not a trigger: the recording may already be stopped ('not recording').
                 self.graph.call(Trigger, '/bag_recorder/stop')
-                self.graph.stop('omni_device_node')
+                if session:
+                    self.graph.trigger('/omni_device/stop')  # the trial may still run
+                    self.graph.trigger('/omni_device/forget')
+                else:
+                    self.graph.stop('omni_device_node')
                 if attempt == SKILL_ATTEMPTS:
                     raise
                 attempt += 1
@@ -663,9 +669,8 @@ class Experiment:
             skill = 'svr' if 'svr' in self.args.learners else self.args.learners[0]
             with self.progress(f"'{letter}': novice learning over "
                                f'{self.args.training_trials} trials ({skill.upper()})'):
-                self.report['letters'][letter]['novice_training'] = self.retrying(
-                    f"'{letter}' novice training", lambda: self.training_session(
-                        letter, expert, skill, start, limit))
+                self.report['letters'][letter]['novice_training'] = self.training_session(
+                    letter, expert, skill, start, limit)
         self.graph.stop('guidance_node')
 
     def training_session(self, letter: str, expert: Path, skill: str, start: np.ndarray,
@@ -674,23 +679,31 @@ class Experiment:
 
         One novice device learns throughout (:data:`TRAINING_RATE`); its first guided trial is
         that of a fresh novice, as in :meth:`run_novice`, but the field is time-indexed
-        (:func:`timing_params`).
+        (:func:`timing_params`). A lost trial is repeated on its own, after the novice forgot
+        what it taught (:meth:`retrying`).
         """
         self.graph.set_params('guidance', timing_params(training=True))
         self.start_novice_device(letter, TRAINING_RATE)
         trials = []
         for number in range(1, self.args.training_trials + 1):
-            guided = self.novice_trial(letter, f'novice_training_{number}_guided', expert, skill,
-                                       start, limit, fresh=False)
-            unguided = self.novice_trial(letter, f'novice_training_{number}_unguided', expert,
-                                         None, start, limit, fresh=False)
-            if not guided['learned'] or unguided['learned']:
-                raise LessonLost(f'trial {number}: the novice learned '
-                                 + ('from the unguided writing too' if unguided['learned']
-                                    else 'nothing from the guided writing'))
-            trials.append({'guided': guided, 'unguided_after': unguided})
+            scores = {}
+            for kind, learner in (('guided', skill), ('unguided', None)):
+                role = f'novice_training_{number}_{kind}'
+                scores[kind] = self.retrying(
+                    f"'{letter}' {role}", lambda r=role, n=learner: self.lesson(
+                        letter, r, expert, n, start, limit), session=True)
+            trials.append({'guided': scores['guided'], 'unguided_after': scores['unguided']})
         self.graph.stop('omni_device_node')
         return {'skill': skill, 'learning_rate': TRAINING_RATE, 'trials': trials}
+
+    def lesson(self, letter: str, role: str, expert: Path, learner: str | None,
+               start: np.ndarray, limit: float) -> dict:
+        """Run a trial of the training session, lost unless it taught the novice if guided."""
+        scores = self.novice_trial(letter, role, expert, learner, start, limit, fresh=False)
+        if scores['learned'] != (learner is not None):
+            taught = 'from the unguided' if scores['learned'] else 'nothing from the guided'
+            raise LessonLost(f'the novice learned {taught} writing')
+        return scores
 
     def run(self) -> int:
         """Run the whole experiment; 0 on success, 1 (naming the failed stage) on failure."""

@@ -87,6 +87,12 @@ class StubGraph:
     def stop(self, exe: str):
         self.calls.append(('stop', exe))
 
+    def trigger(self, service: str):
+        self.calls.append(('trigger', service))
+
+    def set_params(self, node: str, params: dict):
+        self.calls.append(('set_params', node))
+
 
 def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
     from lcss_eval.experiment import (
@@ -124,6 +130,50 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
 
     with pytest.raises(RecordingLate):
         run.retrying('again', always_late)
+
+
+def test_a_lost_trial_of_a_training_session_is_forgotten_and_repeated_alone(tmp_path,
+                                                                         monkeypatch):
+    from lcss_eval.experiment import MessagesLost, SkillLost
+
+    run = Experiment(parse_args(['--letters', '3', '--training-trials', '2',
+                                 '--out', str(tmp_path)]))
+    run.graph = StubGraph()
+    monkeypatch.setattr(run, 'start_novice_device',
+                        lambda letter, rate: run.graph.calls.append(('start', letter, rate)))
+    # per trial: what each attempt ended with (an exception: the trial was lost)
+    outcomes = {'novice_training_1_guided': [MessagesLost('/skill/target at 34 Hz'), True],
+                'novice_training_1_unguided': [True, False],  # learned from it: lost
+                'novice_training_2_guided': [False, SkillLost('stale arm status'), True],
+                'novice_training_2_unguided': [False]}
+    tried = []
+
+    def novice_trial(letter, role, expert, learner, start, limit, fresh=True):
+        assert not fresh and (learner is None) == role.endswith('_unguided')
+        tried.append(role)
+        outcome = outcomes[role].pop(0)
+        if isinstance(outcome, Exception):
+            raise outcome
+        return {'lcss_5': 0.9, 'learned': outcome}
+
+    monkeypatch.setattr(run, 'novice_trial', novice_trial)
+    session = run.training_session('3', tmp_path / 'expert.npz', 'svr', None, 5.0)
+    assert tried == ['novice_training_1_guided'] * 2 + ['novice_training_1_unguided'] * 2 \
+        + ['novice_training_2_guided'] * 3 + ['novice_training_2_unguided']
+    assert [trial['guided']['learned'] for trial in session['trials']] == [True, True]
+    assert [trial['unguided_after']['learned'] for trial in session['trials']] == [False] * 2
+    # one device throughout: a lost trial ends on it and is forgotten, the device runs on
+    forget = [('call', '/bag_recorder/stop'), ('trigger', '/omni_device/stop'),
+              ('trigger', '/omni_device/forget')]
+    assert run.graph.calls == [('set_params', 'guidance'), ('start', '3', 0.5)] + forget * 4 \
+        + [('stop', 'omni_device_node')]
+    notes = [note for note in run.report['notes'] if 'attempt' in note]
+    assert notes == ["'3' novice_training_1_guided: /skill/target at 34 Hz; attempt 2 of 8",
+                     "'3' novice_training_1_unguided: the novice learned from the unguided "
+                     'writing; attempt 2 of 8',
+                     "'3' novice_training_2_guided: the novice learned nothing from the guided "
+                     'writing; attempt 2 of 8',
+                     "'3' novice_training_2_guided: stale arm status; attempt 3 of 8"]
 
 
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
