@@ -205,19 +205,17 @@ class OmniDeviceNode(Node):
         return response
 
     def _on_forget(self, request, response):
-        response.success = False
         if self.hand is not None:
+            response.success = False
             response.message = 'a trial is under way; call ~/stop first'
-        elif self.learning is None:
-            response.message = 'no novice trial to forget'
-        else:
-            forgot = self.learning.forget_trial()
-            if forgot:
-                self.get_logger().info(
-                    f'the novice forgot its last trial: {self.learning.trials} learned from')
-            response.success = True
-            response.message = json.dumps({'forgot': forgot,
-                                           'trials_learned': self.learning.trials})
+            return response
+        forgot = self.learning is not None and self.learning.forget_trial()
+        learned = 0 if self.learning is None else self.learning.trials
+        if forgot:
+            self.get_logger().info(f"the novice forgot its last trial's lesson; it has "
+                                   f'learned from {learned} trials')
+        response.success = True
+        response.message = json.dumps({'forgot': forgot, 'trials_learned': learned})
         return response
 
     def _new_hand(self, glyph: str, seed: int) -> ImpedanceHand:

@@ -172,10 +172,15 @@ def test_a_forgotten_trial_leaves_the_novice_as_it_began_that_trial() -> None:
     np.testing.assert_array_equal(learning.plan.pos, lesson.pos)
     learning.hand()
     feel_path(learning, felt, 0.0, 0.0)
+    assert learning.end_trial(0.5)[0] is False
     assert learning.forget_trial() is False
     assert learning.trials == 1
     np.testing.assert_array_equal(learning.plan.pos, lesson.pos)
-    assert learning.end_trial(0.5) == (False, 0.0)  # what it felt before was dropped
+    # what the forgotten trial felt so far is dropped: it teaches nothing when it ends
+    learning.hand()
+    feel_path(learning, felt, 0.0, 1.0)
+    assert learning.forget_trial() is False
+    assert learning.end_trial(0.5) == (False, 0.0)
 
 
 def test_a_hand_led_to_the_start_while_resting_learns_the_start_not_the_move() -> None:

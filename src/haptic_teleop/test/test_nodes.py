@@ -135,6 +135,8 @@ def test_learning_novice_learns_from_a_guided_trial_only_and_forgets_on_request(
             time.sleep(0.01)
         return json.loads(ros_graph.call('/omni_device/stop', Trigger).message)
 
+    nothing = json.loads(ros_graph.call('/omni_device/forget', Trigger).message)
+    assert nothing == {'forgot': False, 'trials_learned': 0}  # no trial yet
     first = json.loads(ros_graph.call('/omni_device/start', Trigger).message)
     assert first['trials_learned'] == 0
     # the plan moves halfway to what the hand felt from the letter's start to ~/stop

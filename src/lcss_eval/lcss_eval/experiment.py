@@ -28,7 +28,7 @@ import shutil
 import sys
 import threading
 import time
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -128,6 +128,10 @@ NODES = ['arm_sim_node', 'workspace_mapper_node', 'bag_recorder_node', 'bag_play
 #: Positioning the arm at a start point before a replay or a skill: gain (1/s), speed cap
 #: (m/s) and tolerance (m; at 1 mm the replays of one demo began up to 0.8 mm apart).
 MOVE_GAIN, MOVE_SPEED, MOVE_TOL = 4.0, 0.08, 0.0002
+
+
+#: What a trial returns (its scores).
+Scores = TypeVar('Scores')
 
 
 class StageError(RuntimeError):
@@ -377,12 +381,13 @@ class Experiment:
             raise SkillLost(f'skill_learner stopped with an error: {state.get("reason")}')
         return duration, ended
 
-    def retrying(self, what: str, trial, session: bool = False):
+    def retrying(self, what: str, trial: Callable[[], Scores],
+                 recover: Callable[[], str] | None = None) -> Scores:
         """Run ``trial()``, repeated when it was lost (:class:`TrialLost`).
 
         At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report. A
-        lost trial's device is stopped, but in a training ``session`` it keeps running: its
-        novice forgets what the lost trial taught it, and keeps what the trials before did.
+        lost trial's recording is stopped, then its device, or ``recover()`` runs instead
+        (what it says joins the note).
         """
         from std_srvs.srv import Trigger
 
@@ -391,17 +396,21 @@ class Experiment:
             try:
                 return trial()
             except TrialLost as error:
-                # Not a trigger: the recording may already be stopped ('not recording').
-                self.graph.call(Trigger, '/bag_recorder/stop')
-                if session:
-                    self.graph.trigger('/omni_device/stop')  # the trial may still run
-                    self.graph.trigger('/omni_device/forget')
-                else:
-                    self.graph.stop('omni_device_node')
+                try:
+                    # Not a trigger: the recording may already be stopped ('not recording').
+                    self.graph.call(Trigger, '/bag_recorder/stop')
+                    if recover is None:
+                        self.graph.stop('omni_device_node')
+                        said = ''
+                    else:
+                        said = f'; {recover()}'
+                except GraphError as cleanup:
+                    raise GraphError(f'{cleanup} (cleaning up after a lost trial: {error})'
+                                     ) from error
                 if attempt == SKILL_ATTEMPTS:
                     raise
                 attempt += 1
-                note = f'{what}: {error}; attempt {attempt} of {SKILL_ATTEMPTS}'
+                note = f'{what}: {error}{said}; attempt {attempt} of {SKILL_ATTEMPTS}'
                 self.report['notes'].append(note)
                 self.progress.say(note)
 
@@ -679,31 +688,56 @@ class Experiment:
 
         One novice device learns throughout (:data:`TRAINING_RATE`); its first guided trial is
         that of a fresh novice, as in :meth:`run_novice`, but the field is time-indexed
-        (:func:`timing_params`). A lost trial is repeated on its own, after the novice forgot
-        what it taught (:meth:`retrying`).
+        (:func:`timing_params`). A lost trial is repeated on its own, once the novice forgot
+        what it taught (:meth:`forget_lost_trial`).
         """
         self.graph.set_params('guidance', timing_params(training=True))
         self.start_novice_device(letter, TRAINING_RATE)
         trials = []
         for number in range(1, self.args.training_trials + 1):
-            scores = {}
-            for kind, learner in (('guided', skill), ('unguided', None)):
+            trial = {}
+            # the guided trial teaches the novice its lesson, the unguided one after it shows it
+            for key, kind, learner, lessons in (('guided', 'guided', skill, number - 1),
+                                                ('unguided_after', 'unguided', None, number)):
                 role = f'novice_training_{number}_{kind}'
-                scores[kind] = self.retrying(
-                    f"'{letter}' {role}", lambda r=role, n=learner: self.lesson(
-                        letter, r, expert, n, start, limit), session=True)
-            trials.append({'guided': scores['guided'], 'unguided_after': scores['unguided']})
+                trial[key] = self.retrying(
+                    f"'{letter}' {role}", lambda r=role, n=learner, k=lessons:
+                    self.training_trial(letter, r, expert, n, start, limit, k),
+                    recover=lambda: self.forget_lost_trial(letter))
+            trials.append(trial)
         self.graph.stop('omni_device_node')
         return {'skill': skill, 'learning_rate': TRAINING_RATE, 'trials': trials}
 
-    def lesson(self, letter: str, role: str, expert: Path, learner: str | None,
-               start: np.ndarray, limit: float) -> dict:
-        """Run a trial of the training session, lost unless it taught the novice if guided."""
+    def training_trial(self, letter: str, role: str, expert: Path, learner: str | None,
+                       start: np.ndarray, limit: float, lessons: int) -> dict:
+        """Run a trial of the training session on a novice that has had ``lessons`` so far.
+
+        It is lost (:class:`LessonLost`) if it was guided and taught nothing, or unguided and
+        taught. A novice with other than ``lessons`` lessons fails the stage.
+        """
         scores = self.novice_trial(letter, role, expert, learner, start, limit, fresh=False)
+        if scores['trials_learned'] != lessons:
+            raise GraphError(f'{role}: the novice had learned from {scores["trials_learned"]}'
+                             f' trials, not {lessons}')
         if scores['learned'] != (learner is not None):
             taught = 'from the unguided' if scores['learned'] else 'nothing from the guided'
             raise LessonLost(f'the novice learned {taught} writing')
         return scores
+
+    def forget_lost_trial(self, letter: str) -> str:
+        """End the session's lost trial on its device, which forgets what the trial taught.
+
+        A novice that had learned nothing before it starts afresh, on a new device, as the
+        session's first trial does. Returns what was done, for the report.
+        """
+        self.graph.trigger('/omni_device/stop')  # the trial may still run
+        forgot = self.graph.trigger('/omni_device/forget')
+        if forgot['trials_learned'] == 0:
+            self.graph.stop('omni_device_node')
+            self.start_novice_device(letter, TRAINING_RATE)
+            return 'a fresh novice repeats it'
+        return ('the novice forgot what it taught' if forgot['forgot']
+                else 'it had taught the novice nothing')
 
     def run(self) -> int:
         """Run the whole experiment; 0 on success, 1 (naming the failed stage) on failure."""

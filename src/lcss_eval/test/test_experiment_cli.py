@@ -76,7 +76,7 @@ def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
 
 
 class StubGraph:
-    """Records the calls ``Experiment.retrying`` makes to clean up a lost trial."""
+    """Records the calls an Experiment makes to run and to clean up a lost trial."""
 
     def __init__(self) -> None:
         self.calls: list[tuple] = []
@@ -132,48 +132,83 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
         run.retrying('again', always_late)
 
 
+class StubDevice(StubGraph):
+    """A stub graph whose novice device counts its lessons and forgets, as omni_device does."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.lessons = self.before = 0
+
+    def trigger(self, service: str) -> dict:
+        super().trigger(service)
+        if service != '/omni_device/forget':
+            return {}
+        forgot, self.lessons = self.lessons != self.before, self.before
+        return {'forgot': forgot, 'trials_learned': self.lessons}
+
+
 def test_a_lost_trial_of_a_training_session_is_forgotten_and_repeated_alone(tmp_path,
                                                                          monkeypatch):
     from lcss_eval.experiment import MessagesLost, SkillLost
 
     run = Experiment(parse_args(['--letters', '3', '--training-trials', '2',
                                  '--out', str(tmp_path)]))
-    run.graph = StubGraph()
+    run.graph = device = StubDevice()
     monkeypatch.setattr(run, 'start_novice_device',
-                        lambda letter, rate: run.graph.calls.append(('start', letter, rate)))
-    # per trial: what each attempt ended with (an exception: the trial was lost)
-    outcomes = {'novice_training_1_guided': [MessagesLost('/skill/target at 34 Hz'), True],
-                'novice_training_1_unguided': [True, False],  # learned from it: lost
-                'novice_training_2_guided': [False, SkillLost('stale arm status'), True],
-                'novice_training_2_unguided': [False]}
+                        lambda letter, rate: device.calls.append(('start', letter, rate)))
+    # per trial, each attempt: whether the novice learned from it, and how it was lost
+    outcomes = {'novice_training_1_guided': [(True, MessagesLost('/skill/target at 34 Hz')),
+                                             (True, None)],
+                'novice_training_1_unguided': [(True, None), (False, None)],
+                'novice_training_2_guided': [(False, None), (True, SkillLost('stale arm')),
+                                             (True, None)],
+                'novice_training_2_unguided': [(False, None)]}
     tried = []
 
     def novice_trial(letter, role, expert, learner, start, limit, fresh=True):
         assert not fresh and (learner is None) == role.endswith('_unguided')
         tried.append(role)
-        outcome = outcomes[role].pop(0)
-        if isinstance(outcome, Exception):
-            raise outcome
-        return {'lcss_5': 0.9, 'learned': outcome}
+        learned, lost = outcomes[role].pop(0)
+        device.before = device.lessons
+        device.lessons += learned
+        if lost is not None:
+            raise lost
+        return {'lcss_5': 0.9, 'learned': learned, 'trials_learned': device.before}
 
     monkeypatch.setattr(run, 'novice_trial', novice_trial)
     session = run.training_session('3', tmp_path / 'expert.npz', 'svr', None, 5.0)
     assert tried == ['novice_training_1_guided'] * 2 + ['novice_training_1_unguided'] * 2 \
         + ['novice_training_2_guided'] * 3 + ['novice_training_2_unguided']
-    assert [trial['guided']['learned'] for trial in session['trials']] == [True, True]
-    assert [trial['unguided_after']['learned'] for trial in session['trials']] == [False] * 2
-    # one device throughout: a lost trial ends on it and is forgotten, the device runs on
+    assert [(trial['guided']['trials_learned'], trial['unguided_after']['trials_learned'])
+            for trial in session['trials']] == [(0, 1), (1, 2)]
+    # one device throughout, but a fresh one for a first trial: a lost trial ends on it and
+    # is forgotten
     forget = [('call', '/bag_recorder/stop'), ('trigger', '/omni_device/stop'),
               ('trigger', '/omni_device/forget')]
-    assert run.graph.calls == [('set_params', 'guidance'), ('start', '3', 0.5)] + forget * 4 \
-        + [('stop', 'omni_device_node')]
+    fresh = [('stop', 'omni_device_node'), ('start', '3', 0.5)]
+    assert device.calls == [('set_params', 'guidance'), fresh[1]] + forget + fresh \
+        + forget * 3 + [('stop', 'omni_device_node')]
     notes = [note for note in run.report['notes'] if 'attempt' in note]
-    assert notes == ["'3' novice_training_1_guided: /skill/target at 34 Hz; attempt 2 of 8",
-                     "'3' novice_training_1_unguided: the novice learned from the unguided "
-                     'writing; attempt 2 of 8',
-                     "'3' novice_training_2_guided: the novice learned nothing from the guided "
-                     'writing; attempt 2 of 8',
-                     "'3' novice_training_2_guided: stale arm status; attempt 3 of 8"]
+    assert notes == [
+        "'3' novice_training_1_guided: /skill/target at 34 Hz; a fresh novice repeats it; "
+        'attempt 2 of 8',
+        "'3' novice_training_1_unguided: the novice learned from the unguided writing; the "
+        'novice forgot what it taught; attempt 2 of 8',
+        "'3' novice_training_2_guided: the novice learned nothing from the guided writing; "
+        'it had taught the novice nothing; attempt 2 of 8',
+        "'3' novice_training_2_guided: stale arm; the novice forgot what it taught; attempt 3 "
+        'of 8']
+
+    # a trial lost in every attempt fails the session; a novice that kept a lesson it should
+    # not have (or lost one) fails it at once
+    outcomes['novice_training_1_guided'] = [(True, MessagesLost('lost'))] * 8
+    with pytest.raises(MessagesLost):
+        run.training_session('3', tmp_path / 'expert.npz', 'svr', None, 5.0)
+    assert tried.count('novice_training_1_guided') == 2 + 8
+    device.lessons = 1
+    outcomes['novice_training_1_guided'] = [(True, None)]
+    with pytest.raises(GraphError, match='had learned from 1 trials, not 0'):
+        run.training_session('3', tmp_path / 'expert.npz', 'svr', None, 5.0)
 
 
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
