@@ -90,6 +90,13 @@ TRAINING_TRIALS, TRAINING_RATE = 3, 0.5
 #: the guided hand began where it remembered the start, 3 mm off the expert's on 'b', and the
 #: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS).
 GUIDED_LEAD_IN_S = 0.3
+#: Seconds the guiding skill holds the letter's end after its motion, as the lead-in holds the
+#: start: the guided hand lags the field by 60-80 ms, and its trial, which ends with the
+#: guidance, cut off the settle of its last pen lift (on 'b' the expert's last 6 samples). As
+#: long as the field's centre waits for a lagging hand (guidance's max_lag). In the pure loop
+#: along the targets of three main jobs' guided trials it raised the SVR-guided 'b' of one from
+#: 96.0 to 98.6 % and moved the 17 other trials by -0.2 to +1.0 points.
+GUIDED_LEAD_OUT_S = 0.1
 #: ... started this late (s) into its lead-in, the trial is repeated (:class:`GuidanceLate`):
 #: the hand's rest is 0.12 s longer than the lead-in.
 LEAD_IN_SLACK_S = 0.05
@@ -577,13 +584,14 @@ class Experiment:
             # moves at the hand's writing onset: guidance leads the hand along the path
             # instead of dragging it through its approach.
             # As in guidance.novice_trial, the guided trial lasts as long as the guidance:
-            # the hand, led to the letter's end, is done when the field lets go.
+            # the hand, led to the letter's end and held there for the skill's lead-out, is
+            # done with the guiding skill's last target.
             wait = onset - GUIDED_LEAD_IN_S - time.time()
             if wait < -LEAD_IN_SLACK_S:
                 raise GuidanceLate(f'the guiding skill would hold the start {-wait:.2f} s into '
                                    'the lead-in, while the hand writes')
             time.sleep(max(0.0, wait))
-            self.run_skill(limit + GUIDED_LEAD_IN_S)
+            self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
         ended = self.graph.trigger('/omni_device/stop')
         self.graph.trigger('/bag_recorder/stop')
@@ -624,8 +632,9 @@ class Experiment:
         with (self.realtime_loop(),
               self.params_meanwhile('bag_recorder', {'topics': NOVICE_RECORD_TOPICS},
                                     {'topics': RECORD_TOPICS}),
-              self.params_meanwhile('skill_learner', {'lead_in': GUIDED_LEAD_IN_S},
-                                    {'lead_in': 0.0})):
+              self.params_meanwhile('skill_learner', {'lead_in': GUIDED_LEAD_IN_S,
+                                                      'lead_out': GUIDED_LEAD_OUT_S},
+                                    {'lead_in': 0.0, 'lead_out': 0.0})):
             self.novice_trials(letter, expert, start, limit)
 
     @contextmanager

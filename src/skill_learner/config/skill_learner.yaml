@@ -14,4 +14,5 @@ skill_learner:
     lead_compensation: true   # Smith predictor over the commands in flight
     previous_velocity: command  # command | measured (V_prev input)
     lead_in: 0.0            # s the stream holds the start before the skill moves
+    lead_out: 0.0           # s the stream holds the end after the skill moved
     stale_timeout: 0.1

@@ -6,7 +6,8 @@ on /skill/progress) and answers with a JSON summary or success=false and the rea
 loads the stored model of ``skill``; ``~/start`` streams the skill from the live arm status
 (/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target, after holding the start for
 ``lead_in`` seconds (zero commands, the arm's pose as the target: a guided hand is led to the
-letter's start before the letter moves); ``~/stop`` stops it.
+letter's start before the letter moves) and before holding its end so for ``lead_out`` seconds
+(a guided hand that lags is led to the letter's end); ``~/stop`` stops it.
 /skill/state (latched JSON) says idle | training | running | finished | error and why.
 
 Each command answers one arm status (pose and twist of one stamp), as a controller that runs
@@ -74,6 +75,10 @@ class SkillLearnerNode(Node):
             self, 'lead_in', 0.0, 0.0, 2.0,
             'Seconds the stream holds the start before the skill moves: zero commands, the '
             "arm's pose as /skill/target, so the guidance field leads a hand to the start.")
+        ros_util.declare_float(
+            self, 'lead_out', 0.0, 0.0, 2.0,
+            'Seconds the stream holds the end after the skill moved, as the lead-in holds the '
+            'start, so the guidance field leads a lagging hand to the end.')
         self.stale_s = ros_util.declare_float(
             self, 'stale_timeout', ros_util.STALE_AFTER_S, 0.02, 1.0,
             'Arm status older than this (s) is stale: the stream stops.')
@@ -109,7 +114,9 @@ class SkillLearnerNode(Node):
         self.watchdog = None
         self._lead = True
         self._vprev_measured = False
-        self._lead_in = 0.0
+        self._lead_in = self._lead_out = 0.0
+        #: Skill time at which the running skill's motion ended (None while it moves).
+        self._motion_end: float | None = None
         self.t_start = 0.0
         self._last_progress = 0.0
         self._publish_state('idle', 'no skill running')
@@ -297,6 +304,8 @@ class SkillLearnerNode(Node):
         self._lead = bool(self._param('lead_compensation'))
         self._vprev_measured = self._param('previous_velocity') == 'measured'
         self._lead_in = float(self._param('lead_in'))
+        self._lead_out = float(self._param('lead_out'))
+        self._motion_end = None
         self.t_start = self.get_clock().now().nanoseconds * 1e-9
         self._answered_ns = Time.from_msg(self.pose.header.stamp).nanoseconds
         # The stream itself follows the arm status; the watchdog only notices its loss.
@@ -305,6 +314,7 @@ class SkillLearnerNode(Node):
         response.success = True
         response.message = json.dumps({'duration_s': self.policy.duration,
                                        'lead_in_s': self._lead_in,
+                                       'lead_out_s': self._lead_out,
                                        'start': position_of(self.pose).tolist()})
         return response
 
@@ -333,8 +343,10 @@ class SkillLearnerNode(Node):
         now = self.get_clock().now()
         # The skill's time: negative during the lead-in, which holds the start.
         t = now.nanoseconds * 1e-9 - self.t_start - self._lead_in
-        if self.policy.finished(t):
-            self._halt('finished', f'skill ended after {t:.2f} s')
+        if self._motion_end is None and self.policy.finished(t):
+            self._motion_end = t
+        if self._motion_end is not None and t - self._motion_end >= self._lead_out:
+            self._halt('finished', f'skill ended after {self._motion_end:.2f} s')
             return
         pos = position_of(self.pose)
         if self.policy.off_course(pos):
@@ -348,7 +360,9 @@ class SkillLearnerNode(Node):
             prev = linear_of(self.twist)
         else:
             prev = self._sent[-1][1] if self._sent else np.zeros(3)
-        vel = self.policy.step(pos, prev, t) if t >= 0.0 else np.zeros(3)
+        # the lead-in and the lead-out hold still
+        holding = t < 0.0 or self._motion_end is not None
+        vel = np.zeros(3) if holding else self.policy.step(pos, prev, t)
         stamp = now.to_msg()
         self._sent.append((now.nanoseconds * 1e-9, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))

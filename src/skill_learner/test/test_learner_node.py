@@ -161,3 +161,23 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     assert len(held_targets) == len(held)
     assert all(abs(p.x - start.x) + abs(p.y - start.y) + abs(p.z - start.z) < 2e-5
                for p in held_targets)
+
+    # With a lead-out the stream holds the end after the motion, as long: zero commands, the
+    # arm's pose (where the motion left it) as the target.
+    set_params(ros_graph, lead_in=0.0, lead_out=0.4)
+    seen, called = len(states), time.time()
+    assert start_skill(ros_graph)['lead_out_s'] == 0.4
+    wait_skill_end(ros_graph, states, seen)
+    assert 'skill ended after' in json.loads(states[-1].data)['reason']
+    ours = [c for c in cmds if stamp_s(c) >= called]
+    begin, end = min(map(stamp_s, ours)), max(map(stamp_s, ours))
+    assert abs(end - begin - (last - first) - 0.4) < 0.1, (end - begin, last - first)
+    held = [c for c in ours if end - 0.35 <= stamp_s(c)]
+    assert len(held) >= 0.5 * 0.35 * ARM_RATE
+    assert max(abs(c.twist.linear.x) + abs(c.twist.linear.y) + abs(c.twist.linear.z)
+               for c in held) == 0.0
+    held_targets = [t.pose.position for t in targets if end - 0.35 <= stamp_s(t) <= end]
+    final = max((p for p in poses if stamp_s(p) <= end), key=stamp_s).pose.position
+    assert len(held_targets) >= len(held) - 2
+    assert all(abs(p.x - final.x) + abs(p.y - final.y) + abs(p.z - final.z) < 2e-4
+               for p in held_targets)
