@@ -334,10 +334,12 @@ class Experiment:
 
     def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
              window: tuple[float, float] = (-np.inf, np.inf)) -> Path:
-        """Trajectory of a bag, resting head and tail trimmed, to trajectories/<l>_<role>.npz.
+        """Trajectory of a bag to trajectories/<l>_<role>.npz, its rests kept.
 
         Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. Only the
-        samples stamped within ``window`` (first, last; s) are kept. A recording that lost
+        samples stamped within ``window`` (first, last; s) are kept. The score drops the
+        resting head and tail, once: the rest rule applied to a trimmed trajectory again
+        would take a slow end for rest (the smoothing sees a new edge). A recording that lost
         messages (:func:`check_stream`) raises :class:`MessagesLost`: a trial is repeated, a
         stage (the expert's replay) fails.
         """
@@ -347,7 +349,6 @@ class Experiment:
         check_stream(t, window[0], f'{bag.name}: {topic}')
         if topic.startswith('/omni/'):
             xyz = _workspace_map().to_robot(xyz)
-        t, xyz = trim_rest(t, xyz)
         path = self.out / 'trajectories' / f'{letter}_{role}.npz'
         save_npz(path, t - t[0], xyz)
         return path
@@ -497,7 +498,8 @@ class Experiment:
         with p(f"'{letter}': replay the expert demos through mapper and arm"):
             demos = self.replay_expert(letter)
             expert = self.save(letter, 'expert', demos[0])
-            t, xyz = load_trajectory(expert)
+            t, xyz = trim_rest(*load_trajectory(expert))
+            t = t - t[0]
             entry = self.report['letters'][letter] = {
                 'expert': {'demos': len(demos), 'duration_s': float(t[-1]),
                            'raw_bytes': sum(_raw_bytes(b) for b in demos)},

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from lcss_eval.metrics import trim_rest
 from lcss_eval.trajectory_io import load_trajectory, write_json, write_text
 
 #: Paper numbers (Tables I-III); None = the paper's SVR failed on 'ML'.
@@ -170,8 +171,9 @@ def _training_table(report: dict) -> list[str]:
 
 
 def _trajectory(traj_dir: Path, letter: str, role: str) -> np.ndarray | None:
+    """Positions of a saved trajectory as scored: its resting head and tail dropped."""
     path = traj_dir / f'{letter}_{role}.npz'
-    return load_trajectory(path)[1] if path.exists() else None
+    return trim_rest(*load_trajectory(path))[1] if path.exists() else None
 
 
 def _save(fig, path: Path) -> Path:
@@ -256,7 +258,7 @@ def plot_guidance(report: dict, traj_dir: Path, fig_dir: Path) -> list[Path]:
         path = traj_dir / f'{name}.npz'
         if not path.exists():
             return None
-        t, xyz = load_trajectory(path)
+        t, xyz = trim_rest(*load_trajectory(path))
         keep = np.concatenate([[True], np.diff(t) > 0])
         pos = wmap.to_device(xyz[keep])
         return Trajectory(t[keep], pos, pen=pos[:, 2] <= PEN_DOWN_Z)
