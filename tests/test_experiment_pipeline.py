@@ -72,8 +72,8 @@ def test_reduced_experiment_guidance_moves_the_novice_toward_the_expert(reduced_
     # the main job, the unguided 0.6-3.0 mm (1.7-3.0 mm guided before the lead-in).
     traj = reduced_run[0] / 'trajectories'
     with np.load(traj / '3_expert.npz') as e, np.load(traj / '3_novice_guided_svr.npz') as g:
-        expert, guided = trim_rest(e['t'], e['xyz'])[1], trim_rest(g['t'], g['xyz'])[1]
-    assert np.linalg.norm(guided[0] - expert[0]) < 0.0005
+        expert_path, guided_path = trim_rest(e['t'], e['xyz'])[1], trim_rest(g['t'], g['xyz'])[1]
+    assert np.linalg.norm(guided_path[0] - expert_path[0]) < 0.0005
 
 
 @pytest.mark.ros

@@ -93,9 +93,11 @@ GUIDED_LEAD_IN_S = 0.3
 #: Seconds the guiding skill holds the letter's end after its motion, as the lead-in holds the
 #: start: the guided hand lags the field by 60-80 ms, and its trial, which ends with the
 #: guidance, cut off the settle of its last pen lift (on 'b' the expert's last 6 samples). As
-#: long as the field's centre waits for a lagging hand (guidance's max_lag). In the pure loop
-#: along the targets of three main jobs' guided trials it raised the SVR-guided 'b' of one from
-#: 96.0 to 98.6 % and moved the 17 other trials by -0.2 to +1.0 points.
+#: long as the protocol's field waits for a lagging hand (guidance's max_lag); the training
+#: session's time-indexed field holds the end as long, so its novice also feels 0.1 s of rest
+#: at the letter's end. In the pure loop along the targets of three main jobs' guided trials it
+#: raised the SVR-guided 'b' of one from 96.0 to 98.6 % and moved the 17 other trials by -0.2
+#: to +1.0 points.
 GUIDED_LEAD_OUT_S = 0.1
 #: ... started this late (s) into its lead-in, the trial is repeated (:class:`GuidanceLate`):
 #: the hand's rest is 0.12 s longer than the lead-in.

@@ -170,10 +170,14 @@ def _training_table(report: dict) -> list[str]:
             *_table(header, rows)]
 
 
+def _as_scored(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, xyz)`` of a saved trajectory as scored: its resting head and tail dropped."""
+    return trim_rest(*load_trajectory(path))
+
+
 def _trajectory(traj_dir: Path, letter: str, role: str) -> np.ndarray | None:
-    """Positions of a saved trajectory as scored: its resting head and tail dropped."""
     path = traj_dir / f'{letter}_{role}.npz'
-    return trim_rest(*load_trajectory(path))[1] if path.exists() else None
+    return _as_scored(path)[1] if path.exists() else None
 
 
 def _save(fig, path: Path) -> Path:
@@ -258,7 +262,7 @@ def plot_guidance(report: dict, traj_dir: Path, fig_dir: Path) -> list[Path]:
         path = traj_dir / f'{name}.npz'
         if not path.exists():
             return None
-        t, xyz = trim_rest(*load_trajectory(path))
+        t, xyz = _as_scored(path)
         keep = np.concatenate([[True], np.diff(t) > 0])
         pos = wmap.to_device(xyz[keep])
         return Trajectory(t[keep], pos, pen=pos[:, 2] <= PEN_DOWN_Z)

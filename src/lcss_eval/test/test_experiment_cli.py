@@ -220,20 +220,21 @@ def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_pat
     # a rest, a stroke, then a slow settle (6 mm/s, above the 5 mm/s rest) cut by the window
     t = np.arange(0.0, 2.0, 0.002)
     x = np.where(t < 0.5, 0.0, 0.015 * (1.0 - np.cos(np.pi * np.clip(t - 0.5, 0.0, 1.0))))
-    z = -0.006 * np.clip(t - 1.5, 0.0, None)
+    xyz = np.column_stack([x, np.zeros_like(x), -0.006 * np.clip(t - 1.5, 0.0, None)])
     recorded = tmp_path / 'recorded.npz'
-    save_npz(recorded, t + 100.0, np.column_stack([x, 0.0 * x, z]))
+    save_npz(recorded, t + 100.0, xyz)
     run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path / 'out')]))
-    saved = np.load(run.save('3', 'robot_svr', recorded, window=(100.2, 101.65)))
+    with np.load(run.save('3', 'robot_svr', recorded, window=(100.2, 101.65)),
+                 allow_pickle=False) as saved:
+        kept = (saved['t'], saved['xyz'])
     inside = (t >= 0.2 - 1e-9) & (t <= 1.65 + 1e-9)
-    assert len(saved['t']) == inside.sum() and saved['t'][0] == 0.0
-    np.testing.assert_allclose(saved['xyz'], np.column_stack([x, 0 * x, z])[inside])
+    assert len(kept[0]) == inside.sum() and kept[0][0] == 0.0
+    np.testing.assert_allclose(kept[1], xyz[inside])
     # Trimmed again, a trimmed trajectory loses its slow end (the smoothing meets a new edge),
     # so a file saved trimmed, as before, scored lower than its recording.
-    once = trim_rest(saved['t'], saved['xyz'])
+    once = trim_rest(*kept)
     assert once[0][-1] > trim_rest(*once)[0][-1] + 0.05
-    expert = (t, np.column_stack([x, 0.0 * x, z]))
-    assert score(expert, (saved['t'], saved['xyz']))['lcss_5'] > score(expert, once)['lcss_5']
+    assert score((t, xyz), kept)['lcss_5'] > score((t, xyz), once)['lcss_5']
 
 
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():

@@ -6,14 +6,15 @@ on /skill/progress) and answers with a JSON summary or success=false and the rea
 loads the stored model of ``skill``; ``~/start`` streams the skill from the live arm status
 (/arm/ee_pose, /arm/ee_twist) as /arm/cmd_vel and /skill/target, after holding the start for
 ``lead_in`` seconds (zero commands, the arm's pose as the target: a guided hand is led to the
-letter's start before the letter moves) and before holding its end so for ``lead_out`` seconds
-(a guided hand that lags is led to the letter's end); ``~/stop`` stops it.
+letter's start before the letter moves), and then holds its end for ``lead_out`` seconds (a
+guided hand that lags is led to the letter's end); ``~/stop`` stops it.
 /skill/state (latched JSON) says idle | training | running | finished | error and why.
 
 Each command answers one arm status (pose and twist of one stamp), as a controller that runs
 in step with its hardware: the arm applies it at its next tick whatever the two clocks'
 phase, so the delay the learned field sees is always the same. A watchdog ends the stream
-when the arm status goes stale; it also ends when the skill ends or on ~/stop.
+when the arm status goes stale; it also ends after the skill's end and its lead-out, or on
+~/stop.
 """
 
 from __future__ import annotations
@@ -341,15 +342,17 @@ class SkillLearnerNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        # The skill's time: negative during the lead-in, which holds the start.
+        # The skill's time: negative during the lead-in, which holds the start; past the
+        # motion's end during the lead-out, which holds the end.
         t = now.nanoseconds * 1e-9 - self.t_start - self._lead_in
         if self._motion_end is None and self.policy.finished(t):
             self._motion_end = t
         if self._motion_end is not None and t - self._motion_end >= self._lead_out:
-            self._halt('finished', f'skill ended after {self._motion_end:.2f} s')
+            held = f', its end held {t - self._motion_end:.2f} s' if self._lead_out else ''
+            self._halt('finished', f'skill ended after {self._motion_end:.2f} s{held}')
             return
         pos = position_of(self.pose)
-        if self.policy.off_course(pos):
+        if self._motion_end is None and self.policy.off_course(pos):
             # Ended, not failed: a diverging field is a (bad) result to be scored.
             self._halt('finished', f'skill stopped after {t:.2f} s: it left the letter region')
             return

@@ -168,7 +168,8 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     seen, called = len(states), time.time()
     assert start_skill(ros_graph)['lead_out_s'] == 0.4
     wait_skill_end(ros_graph, states, seen)
-    assert 'skill ended after' in json.loads(states[-1].data)['reason']
+    assert ', its end held 0.4' in json.loads(states[-1].data)['reason']
+    assert not ros_graph.set_parameter('skill_learner', 'lead_out', 2.5).successful
     ours = [c for c in cmds if stamp_s(c) >= called]
     begin, end = min(map(stamp_s, ours)), max(map(stamp_s, ours))
     assert abs(end - begin - (last - first) - 0.4) < 0.1, (end - begin, last - first)
