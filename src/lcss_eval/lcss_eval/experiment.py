@@ -40,8 +40,7 @@ from haptic_teleop.graph import (
     set_process_priority,
 )
 from lcss_eval import report as rep
-from lcss_eval.metrics import trim_rest
-from lcss_eval.trajectory_io import load_trajectory, save_npz
+from lcss_eval.trajectory_io import load_as_scored, load_trajectory, save_npz
 
 #: The shipped bags of the repository (src/lcss_eval/lcss_eval/ -> repository root).
 REPO_BAGS = Path(__file__).resolve().parents[3] / 'bags'
@@ -500,7 +499,7 @@ class Experiment:
         with p(f"'{letter}': replay the expert demos through mapper and arm"):
             demos = self.replay_expert(letter)
             expert = self.save(letter, 'expert', demos[0])
-            t, xyz = trim_rest(*load_trajectory(expert))
+            t, xyz = load_as_scored(expert)
             t = t - t[0]
             entry = self.report['letters'][letter] = {
                 'expert': {'demos': len(demos), 'duration_s': float(t[-1]),

@@ -20,8 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from lcss_eval.metrics import trim_rest
-from lcss_eval.trajectory_io import load_trajectory, write_json, write_text
+from lcss_eval.trajectory_io import load_as_scored, write_json, write_text
 
 #: Paper numbers (Tables I-III); None = the paper's SVR failed on 'ML'.
 PAPER: dict[str, dict[str, dict[str, float | None]]] = {
@@ -170,14 +169,9 @@ def _training_table(report: dict) -> list[str]:
             *_table(header, rows)]
 
 
-def _as_scored(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, xyz)`` of a saved trajectory as scored: its resting head and tail dropped."""
-    return trim_rest(*load_trajectory(path))
-
-
 def _trajectory(traj_dir: Path, letter: str, role: str) -> np.ndarray | None:
     path = traj_dir / f'{letter}_{role}.npz'
-    return _as_scored(path)[1] if path.exists() else None
+    return load_as_scored(path)[1] if path.exists() else None
 
 
 def _save(fig, path: Path) -> Path:
@@ -262,7 +256,7 @@ def plot_guidance(report: dict, traj_dir: Path, fig_dir: Path) -> list[Path]:
         path = traj_dir / f'{name}.npz'
         if not path.exists():
             return None
-        t, xyz = _as_scored(path)
+        t, xyz = load_as_scored(path)
         keep = np.concatenate([[True], np.diff(t) > 0])
         pos = wmap.to_device(xyz[keep])
         return Trajectory(t[keep], pos, pen=pos[:, 2] <= PEN_DOWN_Z)

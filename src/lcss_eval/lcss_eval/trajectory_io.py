@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from lcss_eval.metrics import as_txyz
+from lcss_eval.metrics import as_txyz, trim_rest
 
 
 def load_trajectory(path: str | os.PathLike, topic: str = '/arm/ee_pose'
@@ -32,6 +32,12 @@ def load_trajectory(path: str | os.PathLike, topic: str = '/arm/ee_pose'
 
     traj = read_trajectory(path, pose_topic=topic, twist_topic=None)
     return as_txyz((traj.t, traj.pos))
+
+
+def load_as_scored(path: str | os.PathLike, topic: str = '/arm/ee_pose'
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`load_trajectory` as the score sees it: the resting head and tail dropped, once."""
+    return trim_rest(*load_trajectory(path, topic))
 
 
 def _atomic_write(path: Path, write) -> None:

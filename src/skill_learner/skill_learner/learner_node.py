@@ -359,13 +359,14 @@ class SkillLearnerNode(Node):
         if self._lead:
             measured_at = Time.from_msg(self.pose.header.stamp).nanoseconds * 1e-9
             pos = self.policy.lead_compensated(pos, measured_at, self._sent)
-        if self._vprev_measured:
-            prev = linear_of(self.twist)
+        if t < 0.0 or self._motion_end is not None:
+            vel = np.zeros(3)  # the lead-in and the lead-out hold still
         else:
-            prev = self._sent[-1][1] if self._sent else np.zeros(3)
-        # the lead-in and the lead-out hold still
-        holding = t < 0.0 or self._motion_end is not None
-        vel = np.zeros(3) if holding else self.policy.step(pos, prev, t)
+            if self._vprev_measured:
+                prev = linear_of(self.twist)
+            else:
+                prev = self._sent[-1][1] if self._sent else np.zeros(3)
+            vel = self.policy.step(pos, prev, t)
         stamp = now.to_msg()
         self._sent.append((now.nanoseconds * 1e-9, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))
