@@ -61,11 +61,11 @@ def write_once(seconds: float, data: dict[str, bytes]) -> dict[str, list[float]]
             for topic, (rate, _) in STREAMS.items():
                 if k % (500 // rate):
                     continue
-                segments = len(writer._segments)
+                segments = writer.finished_segments
                 began = time.perf_counter()
                 writer.write(topic, start_ns + k * step_ns, data[topic])
                 took = time.perf_counter() - began
-                (finishing if len(writer._segments) > segments else plain).append(took)
+                (finishing if writer.finished_segments > segments else plain).append(took)
         began = time.perf_counter()
         writer.close()
         finishing.append(time.perf_counter() - began)

@@ -6,7 +6,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from lcss_eval.metrics import score, trim_rest
+from lcss_eval.metrics import score
+from lcss_eval.trajectory_io import load_as_scored
 from tests.ros_harness import executable
 
 
@@ -71,8 +72,8 @@ def test_reduced_experiment_guidance_moves_the_novice_toward_the_expert(reduced_
     # resting hand there: the guided writing began 0.13-0.22 mm from the expert's start in
     # the main job, the unguided 0.6-3.0 mm (1.7-3.0 mm guided before the lead-in).
     traj = reduced_run[0] / 'trajectories'
-    with np.load(traj / '3_expert.npz') as e, np.load(traj / '3_novice_guided_svr.npz') as g:
-        expert_path, guided_path = trim_rest(e['t'], e['xyz'])[1], trim_rest(g['t'], g['xyz'])[1]
+    expert_path = load_as_scored(traj / '3_expert.npz')[1]
+    guided_path = load_as_scored(traj / '3_novice_guided_svr.npz')[1]
     assert np.linalg.norm(guided_path[0] - expert_path[0]) < 0.0005
 
 

@@ -75,6 +75,9 @@ class ForceRenderer:
         self._device: tuple[float, np.ndarray, np.ndarray] | None = None
         self.force = np.zeros(3)
         self.position = np.zeros(3)
+        self.guidance = GuidanceField()
+        self.safety: SafetyChain | None = None
+        self.watchdog: Watchdog | None = None
         self.apply_config(self.config)
 
     def apply_config(self, config: RendererConfig) -> None:
@@ -82,18 +85,17 @@ class ForceRenderer:
         c = config
         with self._lock:
             self.config = c
-            if not hasattr(self, 'guidance'):
-                self.guidance = GuidanceField(max_extrapolation=c.max_extrapolation)
             self.guidance.set_gains(c.stiffness, c.damping, c.deadband)
+            self.guidance.max_extrapolation = c.max_extrapolation
             self.centring = CentringField(c.centring_stiffness, c.centring_damping,
                                           c.centring_lag)
             limiter = ForceLimiter(c.force_limit, c.continuous_limit or None, c.thermal_tau)
-            if hasattr(self, 'safety'):  # the motors do not cool down on a parameter change
+            if self.safety is not None:  # the motors do not cool down on a parameter change
                 limiter.heat = self.safety.limiter.heat
             self.safety = SafetyChain(limiter, Ramp(c.ramp_in, c.ramp_out))
             # The inputs stay as fresh as they were: a parameter change is no outage.
-            self.watchdog = (self.watchdog.retimed(c.stale_timeout) if hasattr(self, 'watchdog')
-                             else Watchdog(c.stale_timeout))
+            self.watchdog = (Watchdog(c.stale_timeout) if self.watchdog is None
+                             else self.watchdog.retimed(c.stale_timeout))
             self.passivity = PassivityObserver(max_damping=c.max_damping)
             self.timing = AdaptiveTiming(c.timing_gain, c.max_lag)
             self.integral = LeakyIntegral(c.integral_gain, c.integral_leak, c.integral_limit)

@@ -145,6 +145,20 @@ def test_parameter_change_keeps_the_inputs_fresh_and_ramps_in_again():
     assert renderer.stale_outages == 0
 
 
+def test_a_changed_max_extrapolation_reaches_the_setpoints_too():
+    cfg = RendererConfig(mode='active', stiffness=500.0, damping=0.0, ramp_in=0.0,
+                         interpolation_delay=0.0, passivity=False, max_extrapolation=0.02)
+    renderer = ForceRenderer(cfg)
+    renderer.apply_config(replace(cfg, max_extrapolation=0.04))
+    speed = np.array([0.1, 0.0, 0.0])
+    for k in range(11):  # the skill moves at 0.1 m/s along x, setpoints at 100 Hz
+        renderer.update_setpoint(1.0 + 0.01 * k, speed * 0.01 * k, speed)
+    last = 1.1
+    # 40 ms after the last setpoint the centre has gone on 4 mm, not held after 2 mm
+    renderer.update_device(last + 0.04, speed * 0.14, np.zeros(3))
+    np.testing.assert_allclose(renderer.tick(last + 0.04, 0.001), np.zeros(3), atol=1e-9)
+
+
 def test_passive_mode_renders_centring_without_setpoints():
     renderer = ForceRenderer(RendererConfig(mode='passive', centring_stiffness=40.0,
                                             centring_damping=0.0, centring_lag=0.1,

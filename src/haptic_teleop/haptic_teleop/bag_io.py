@@ -66,6 +66,11 @@ class BagWriter:
         self._segment_dir: Path | None = None
         self.message_count = 0
 
+    @property
+    def finished_segments(self) -> int:
+        """How many segments have been finished (renamed into the bag as MCAP files)."""
+        return len(self._segments)
+
     def add_topic(self, topic: str, msgtype: str) -> None:
         """Declare a topic and its ROS type (for example ``geometry_msgs/msg/PoseStamped``)."""
         if topic in self._topics:
