@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from lcss_eval.metrics import RESAMPLE_MODES, score
+from lcss_eval.metrics import DEFAULT_RATE_HZ, RESAMPLE_MODES, score, unmatched_expert_samples
 from lcss_eval.trajectory_io import load_trajectory
 
 
@@ -20,22 +20,47 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--topic', default='/arm/ee_pose', help='pose topic read from bags')
     parser.add_argument('--resample', choices=RESAMPLE_MODES, default='time')
     parser.add_argument('--json', action='store_true', help='print JSON')
+    parser.add_argument('--where', action='store_true',
+                        help="also list the expert's samples the LCSS (5 %%) left unmatched")
     args = parser.parse_args(argv)
     try:
-        result = score(load_trajectory(args.expert, args.topic),
-                       load_trajectory(args.candidate, args.topic), args.resample)
+        expert = load_trajectory(args.expert, args.topic)
+        candidate = load_trajectory(args.candidate, args.topic)
+        result = score(expert, candidate, args.resample)
+        if args.where:
+            result['unmatched_5'] = unmatched_expert_samples(
+                expert, candidate, resample_mode=args.resample).tolist()
     except Exception as error:
         print(f'lcss_score: {type(error).__name__}: {error}', file=sys.stderr)
         return 1
     if args.json:
         print(json.dumps(result))
-    else:
-        print(f'LCSS (5 %)      {100 * result["lcss_5"]:6.1f} %')
-        print(f'LCSS (2.5 %)    {100 * result["lcss_2_5"]:6.1f} %')
-        print(f'DTW / sample    {1e3 * result["dtw"]:6.2f} mm')
-        print(f'Frechet         {1e3 * result["frechet"]:6.2f} mm')
-        print(f'end-point error {1e3 * result["endpoint_error_m"]:6.2f} mm')
+        return 0
+    print(f'LCSS (5 %)      {100 * result["lcss_5"]:6.1f} %')
+    print(f'LCSS (2.5 %)    {100 * result["lcss_2_5"]:6.1f} %')
+    print(f'DTW / sample    {1e3 * result["dtw"]:6.2f} mm')
+    print(f'Frechet         {1e3 * result["frechet"]:6.2f} mm')
+    print(f'end-point error {1e3 * result["endpoint_error_m"]:6.2f} mm')
+    if args.where:
+        print(describe_unmatched(result['unmatched_5'], args.resample))
     return 0
+
+
+def describe_unmatched(indices: list[int], resample_mode: str) -> str:
+    """One line: how many of the expert's scored samples went unmatched, and where (runs)."""
+    text = f'unmatched (5 %) {len(indices)} samples'
+    if not indices:
+        return text
+    timed = resample_mode == 'time'
+    step = 1.0 / DEFAULT_RATE_HZ if timed else 1.0
+    runs, start = [], indices[0]
+    for previous, index in zip(indices, [*indices[1:], None]):
+        if index != previous + 1:
+            runs.append(f'{start * step:g}' if start == previous
+                        else f'{start * step:g}-{previous * step:g}')
+            start = index
+    where = 's after the writing began' if timed else "of the expert's resampled samples"
+    return f'{text}, at {", ".join(runs)} {where}'
 
 
 if __name__ == '__main__':

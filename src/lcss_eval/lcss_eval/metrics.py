@@ -156,6 +156,17 @@ def _match_rows(
     return packed, np.arange(n, dtype=np.int64) - window
 
 
+def _lcss_inputs(a: Any, b: Any, delta: float | Sequence[float], window: int | None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    a = np.atleast_2d(np.asarray(a, dtype=float).T).T
+    b = np.atleast_2d(np.asarray(b, dtype=float).T).T
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f'dimension mismatch: {a.shape[1]} vs {b.shape[1]}')
+    if window is not None and window < 0:
+        raise ValueError('window must be >= 0')
+    return a, b, np.broadcast_to(np.asarray(delta, dtype=float), (a.shape[1],))
+
+
 def lcss_length(
     a: Any, b: Any, delta: float | Sequence[float], window: int | None = None
 ) -> int:
@@ -164,15 +175,9 @@ def lcss_length(
     ``delta`` is a scalar or one threshold per axis (strict ``<``, as in Eq. 5); ``window``
     is Vlachos' maximum index offset ``|i - j|`` (None: unconstrained).
     """
-    a = np.atleast_2d(np.asarray(a, dtype=float).T).T
-    b = np.atleast_2d(np.asarray(b, dtype=float).T).T
-    if a.shape[1] != b.shape[1]:
-        raise ValueError(f'dimension mismatch: {a.shape[1]} vs {b.shape[1]}')
+    a, b, delta = _lcss_inputs(a, b, delta, window)
     if len(a) == 0 or len(b) == 0:
         return 0
-    if window is not None and window < 0:
-        raise ValueError('window must be >= 0')
-    delta = np.broadcast_to(np.asarray(delta, dtype=float), (a.shape[1],))
     packed, first = _match_rows(a, b, delta, window)
     m = len(b)
     full = (1 << m) - 1
@@ -188,6 +193,43 @@ def lcss_length(
         u = v & bits
         v = ((v + u) | (v - u)) & full
     return m - v.bit_count()
+
+
+def lcss_unmatched(
+    a: Any, b: Any, delta: float | Sequence[float], window: int | None = None
+) -> np.ndarray:
+    """Return the indices of ``a``'s samples outside one longest common subsequence with ``b``.
+
+    The subsequence is one of :func:`lcss_length`'s (same match relation), found by the
+    classic dynamic programme and its traceback: ``len(a)`` minus the count returned is the
+    LCSS length. Which samples go unmatched says where a writing lost its score.
+    """
+    a, b, delta = _lcss_inputs(a, b, delta, window)
+    n, m = len(a), len(b)
+    if n == 0 or m == 0:
+        return np.arange(n)
+    packed, first = _match_rows(a, b, delta, window)
+    width = 1 - 2 * int(first[0])  # row i of the band holds columns i - window .. i + window
+    band = np.unpackbits(packed, axis=1, count=width, bitorder='little').astype(bool)
+    cols = first[:, None] + np.arange(width)
+    inside = (cols >= 0) & (cols < m)
+    match = np.zeros((n, m), dtype=bool)
+    match[np.nonzero(inside)[0], cols[inside]] = band[inside]
+    table = np.zeros((n + 1, m + 1), dtype=np.int32)
+    for i in range(n):
+        table[i + 1, 1:] = np.maximum.accumulate(
+            np.maximum(table[i, 1:], table[i, :-1] + match[i]))
+    kept = np.zeros(n, dtype=bool)
+    i, j = n, m
+    while i and j:
+        if match[i - 1, j - 1] and table[i, j] == table[i - 1, j - 1] + 1:
+            kept[i - 1] = True
+            i, j = i - 1, j - 1
+        elif table[i - 1, j] == table[i, j]:
+            i -= 1
+        else:
+            j -= 1
+    return np.flatnonzero(~kept)
 
 
 def lcss(a: Any, b: Any, delta: float | Sequence[float], window: int | None = None) -> float:
@@ -291,11 +333,7 @@ def score(
     raw trajectories.
     """
     raw_expert, raw_candidate = as_txyz(expert, rate_hz), as_txyz(candidate, rate_hz)
-    te, xe = trim_rest(*raw_expert)
-    tc, xc = trim_rest(*raw_candidate)
-    count = len(resample(te, xe, 'time', rate_hz)[0])
-    _, ye = resample(te, xe, resample_mode, rate_hz, n=count)
-    _, yc = resample(tc, xc, resample_mode, rate_hz, n=count)
+    ye, yc = _compared(raw_expert, raw_candidate, resample_mode, rate_hz)
     result = {}
     for fraction, key in zip(PROTOCOL_FRACTIONS, ('lcss_5', 'lcss_2_5')):
         delta = protocol_delta(ye, fraction)
@@ -305,3 +343,32 @@ def score(
     result['frechet'] = frechet(ye, yc)
     result['endpoint_error_m'] = endpoint_error(raw_expert[1], raw_candidate[1])
     return result
+
+
+def _compared(expert: tuple[np.ndarray, np.ndarray], candidate: tuple[np.ndarray, np.ndarray],
+              resample_mode: str, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return the expert's and the candidate's samples as :func:`score` compares them."""
+    te, xe = trim_rest(*expert)
+    tc, xc = trim_rest(*candidate)
+    count = len(resample(te, xe, 'time', rate_hz)[0])
+    return (resample(te, xe, resample_mode, rate_hz, n=count)[1],
+            resample(tc, xc, resample_mode, rate_hz, n=count)[1])
+
+
+def unmatched_expert_samples(
+    expert: Any,
+    candidate: Any,
+    fraction: float = PROTOCOL_FRACTIONS[0],
+    resample_mode: str = 'time',
+    rate_hz: float = DEFAULT_RATE_HZ,
+) -> np.ndarray:
+    """Return the expert's samples that :func:`score`'s LCSS at ``fraction`` leaves unmatched.
+
+    Indices into the expert as it is scored: its resting head and tail dropped and resampled
+    (``'time'``: sample ``k`` is ``k / rate_hz`` s after the writing began). Their count over
+    the expert's sample count is what the LCSS score lost.
+    """
+    ye, yc = _compared(as_txyz(expert, rate_hz), as_txyz(candidate, rate_hz), resample_mode,
+                       rate_hz)
+    return lcss_unmatched(ye, yc, protocol_delta(ye, fraction),
+                          protocol_window(len(ye), fraction))

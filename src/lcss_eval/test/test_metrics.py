@@ -48,6 +48,33 @@ def test_lcss_equals_brute_force_recursion():
         assert metrics.lcss_length(a, b, delta, window) == brute_lcss(a, b, delta, window)
 
 
+def test_lcss_unmatched_leaves_out_what_one_longest_common_subsequence_does():
+    rng = np.random.default_rng(5)
+    for _ in range(150):
+        n, m = rng.integers(1, 35, size=2)
+        window = None if rng.random() < 0.3 else int(rng.integers(0, 12))
+        a, b = rng.normal(size=(n, 3)), rng.normal(size=(m, 3))
+        delta = rng.uniform(0.2, 1.5, size=3)
+        unmatched = metrics.lcss_unmatched(a, b, delta, window)
+        kept = np.setdiff1d(np.arange(n), unmatched)
+        assert len(kept) == brute_lcss(a, b, delta, window)
+        # the kept samples of a match a subsequence of b in order: one of the longest
+        assert brute_lcss(a[kept], b, delta, None if window is None else window + n) == len(kept)
+    np.testing.assert_array_equal(metrics.lcss_unmatched(np.zeros((3, 2)), np.zeros((0, 2)),
+                                                         0.1), [0, 1, 2])
+
+
+def test_unmatched_expert_samples_are_where_the_candidate_left_the_letter():
+    t, xyz = letter_like()
+    off = xyz.copy()
+    off[200:220, 2] += 0.003  # 3 mm above the letter for 20 samples (0.2 s) in the middle
+    scores = metrics.score((t, xyz), (t, off))
+    unmatched = metrics.unmatched_expert_samples((t, xyz), (t, off))
+    assert scores['lcss_5'] == 1.0 - len(unmatched) / 401  # 4 s resampled at 100 Hz
+    assert 18 <= len(unmatched) <= 22 and np.all((unmatched >= 195) & (unmatched < 225))
+    assert len(metrics.unmatched_expert_samples((t, xyz), (t, xyz))) == 0
+
+
 def test_lcss_matches_tslearn_in_1d_with_sakoe_chiba_window():
     # In 1-D tslearn's Euclidean eps is our per-axis delta and its Sakoe-Chiba radius is
     # Vlachos' window (equal lengths; tslearn zeroes cells outside the band, which loses

@@ -106,6 +106,17 @@ def test_lcss_score_cli(tmp_path):
     assert result['lcss_5'] > 0.9
     text = run_cli('--expert', str(tmp_path / 'e.npz'), '--candidate', str(tmp_path / 'c.npz'))
     assert 'end-point error   1.50 mm' in text.stdout
+    t, xyz = synthetic_letter(n=301)  # at 100 Hz, as the score resamples
+    save_npz(tmp_path / 'e100.npz', t, xyz)
+    xyz[100:110, 2] += 0.003  # 3 mm above the letter for 0.1 s, 1 s after the writing began
+    save_npz(tmp_path / 'lifted.npz', t, xyz)
+    pair = ('--expert', str(tmp_path / 'e100.npz'), '--candidate', str(tmp_path / 'lifted.npz'))
+    where = run_cli(*pair, '--where')
+    assert where.stdout.splitlines()[-1] == (
+        'unmatched (5 %) 10 samples, at 1-1.09 s after the writing began'), where.stdout
+    both = json.loads(run_cli(*pair, '--where', '--json').stdout)
+    assert both['unmatched_5'] == list(range(100, 110))
+    assert both['lcss_5'] == pytest.approx(1.0 - 10 / 301)
     missing = run_cli('--expert', str(tmp_path / 'nope.npz'), '--candidate', 'x.npz')
     assert missing.returncode == 1 and 'no such trajectory' in missing.stderr
     assert run_cli('--help').returncode == 0
