@@ -16,7 +16,7 @@ how many novices meet the target in the guided trial (gain over the unguided sco
 training) and reach 90 % unguided. As in the main job, the field's centre waits up to
 ``--max-lag`` s for a novice that lags along the path in the protocol's guided trial and is
 time-indexed, the paper's, in the learning over trials (``--training-max-lag`` 0;
-guidance.timing).
+guidance.timing), and every guided trial holds the letter's end ``--lead-out`` s.
 """
 
 import argparse
@@ -27,7 +27,13 @@ import time
 
 import numpy as np
 
-from guidance.novice_trial import TRAINING_CONFIG, TRIAL_CONFIG, run_trial, training_session
+from guidance.novice_trial import (
+    GUIDED_LEAD_OUT_S,
+    TRAINING_CONFIG,
+    TRIAL_CONFIG,
+    run_trial,
+    training_session,
+)
 from guidance.renderer import RendererConfig
 from haptic_teleop.files import write_text_atomically
 from haptic_teleop.hands import NoviceHand
@@ -39,18 +45,20 @@ GUIDED_TARGET, GAIN_TARGET = 90.0, 25.0
 
 def letter_population(text: str, novices: int, trials: int = 1, rate: float = 0.5,
                       config: RendererConfig = TRIAL_CONFIG,
-                      training_config: RendererConfig = TRAINING_CONFIG) -> dict:
+                      training_config: RendererConfig = TRAINING_CONFIG,
+                      lead_out: float = GUIDED_LEAD_OUT_S) -> dict:
     """Unguided and guided LCSS 5 % (%) of ``novices`` novices writing ``text``, per trial.
 
-    The protocol's guided trial uses ``config``, the learning over trials ``training_config``.
+    The protocol's guided trial uses ``config``, the learning over trials ``training_config``;
+    every guided trial holds the letter's end ``lead_out`` s.
     """
     expert = expert_trajectory(text, 0)
     guide = expert_trajectory(text, 1)
     first, unguided, guided, peak = [], [], [], 0.0
     for seed in range(novices):
-        trial = run_trial(NoviceHand(text, seed), guide, config)
+        trial = run_trial(NoviceHand(text, seed), guide, config, lead_out=lead_out)
         first.append(100.0 * score(expert, trial.trajectory)['lcss_5'])
-        session = training_session(text, guide, trials, rate, seed, training_config)
+        session = training_session(text, guide, trials, rate, seed, training_config, lead_out)
         unguided.append([100.0 * score(expert, r.trajectory)['lcss_5']
                          for r in session['unguided']])
         guided.append([100.0 * score(expert, r.trajectory)['lcss_5']
@@ -88,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--training-max-lag', type=float, default=TRAINING_CONFIG.max_lag,
                         help='the same in the learning over trials (default '
                         f'{TRAINING_CONFIG.max_lag:g})')
+    parser.add_argument('--lead-out', type=float, default=GUIDED_LEAD_OUT_S,
+                        help="how long each guided trial holds the letter's end, s (default "
+                        f'{GUIDED_LEAD_OUT_S:g}, as the main job)')
     parser.add_argument('--out', type=Path, default=Path('out/bench'))
     args = parser.parse_args(argv)
     if args.novices < 1 or args.trials < 1:
@@ -96,16 +107,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.error('--rate must be in [0, 1]')
     if not (0.0 <= args.max_lag <= 0.1 and 0.0 <= args.training_max_lag <= 0.1):
         parser.error("--max-lag and --training-max-lag must be in [0, 0.1] s (guidance's range)")
+    if not 0.0 <= args.lead_out <= 2.0:
+        parser.error("--lead-out must be in [0, 2] s (skill_learner's range)")
     config = dataclasses.replace(TRIAL_CONFIG, max_lag=args.max_lag)
     training = dataclasses.replace(TRAINING_CONFIG, max_lag=args.training_max_lag,
                                    timing_gain=TRIAL_CONFIG.timing_gain)
     start = time.perf_counter()
     letters = {text: letter_population(text, args.novices, args.trials, args.rate, config,
-                                       training) for text in args.letters}
+                                       training, args.lead_out) for text in args.letters}
     print(f"{args.novices} simulated novices, guided along the expert's second demo "
           f'(K {config.stiffness:.0f} N/m, limit {config.force_limit} N, centre waits up to '
-          f'{config.max_lag:g} s, in the training {training.max_lag:g} s); '
-          'LCSS 5 % against the expert (%)')
+          f'{config.max_lag:g} s, in the training {training.max_lag:g} s, end held '
+          f'{args.lead_out:g} s); LCSS 5 % against the expert (%)')
     print(f'{"letter":<7}{"unguided mean (range)":>24}{"guided mean (range)":>24}'
           f'{"gain":>7}{"meet >=90 & +25":>17}')
     for text, row in letters.items():
@@ -124,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {'novices': args.novices, 'trials': args.trials, 'stiffness': config.stiffness,
               'force_limit': config.force_limit, 'max_lag': config.max_lag,
               'training_max_lag': training.max_lag, 'timing_gain': config.timing_gain,
+              'lead_out': args.lead_out,
               'integral_gain': config.integral_gain,
               'letters': letters,
               'seconds': round(time.perf_counter() - start, 1)}

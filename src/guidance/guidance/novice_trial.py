@@ -55,6 +55,15 @@ TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_
 #: from 88.4 / 86.2 / 79.5 % to 83.8 / 80.2 / 73.2 % with TRIAL_CONFIG's wait, and after the
 #: third 'ML' from 88.4 to 82.6 %.
 TRAINING_CONFIG = replace(TRIAL_CONFIG, timing_gain=0.0, max_lag=0.0)
+#: Seconds the guiding skill holds the letter's end after its motion in the novice study (the
+#: node graph: skill_learner's ``lead_out``; here :func:`run_trial`'s), as the lead-in holds
+#: the start: the guided hand lags the field by 60-80 ms, and its trial, which ends with the
+#: guidance, cut off the settle of its last pen lift (on 'b' the expert's last 6 samples). As
+#: long as the protocol's field waits for a lagging hand (``max_lag``); the learning over trials
+#: holds the end as long, so its novice also feels 0.1 s of rest at the letter's end. In the
+#: pure loop along the targets of three main jobs' guided trials it raised the SVR-guided 'b' of
+#: one from 96.0 to 98.6 % and moved the 17 other trials by -0.2 to +1.0 points.
+GUIDED_LEAD_OUT_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -72,13 +81,17 @@ class TrialRecord:
 
 def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
               config: RendererConfig = TRIAL_CONFIG, start: np.ndarray | None = None,
-              learning: NoviceLearning | None = None) -> TrialRecord:
+              learning: NoviceLearning | None = None, lead_out: float = 0.0) -> TrialRecord:
     """Simulate one trial: unguided if ``target`` is None, else guided along ``target``.
 
     The stylus starts at rest at ``start`` (default: the target's first point when guided,
-    the hand's template start when not). The guided trial lasts ``target.duration``.
-    ``learning`` (whose :meth:`~NoviceLearning.hand` ``hand`` is) feels the trial.
+    the hand's template start when not). The guided trial lasts ``target.duration`` and
+    ``lead_out`` s more, in which the setpoints hold the target's end at rest (as
+    skill_learner's ``lead_out``). ``learning`` (whose :meth:`~NoviceLearning.hand` ``hand``
+    is) feels the trial.
     """
+    if not 0.0 <= lead_out < np.inf:
+        raise ValueError(f'lead_out must be finite and >= 0, got {lead_out}')
     dt = 1.0 / SERVO_RATE
     if target is not None:
         target = target.shifted_to_zero().with_finite_velocity()
@@ -86,7 +99,7 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     stylus = StylusSim(dt=dt, start=first if start is None else start,
                        force_limit=config.force_limit or 1e-9)
     renderer = ForceRenderer(config) if target is not None else None
-    duration = hand.duration if target is None else target.duration
+    duration = hand.duration if target is None else target.duration + lead_out
     steps = int(round(duration / dt))
     decimation = int(round(SERVO_RATE / SETPOINT_RATE))
     t = np.arange(steps + 1) * dt
@@ -97,13 +110,15 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     if target is not None:
         target_rate = (len(target) - 1) / max(target.duration, 1e-9)
         index = np.minimum(np.round(t[::decimation] * target_rate).astype(int), len(target) - 1)
+        held = t[::decimation] > target.duration
+        setpoint_vel = np.where(held[:, None], 0.0, target.vel[index])
     for k in range(steps):
         now = t[k]
         device = np.zeros(3)
         if renderer is not None:
             if k % decimation == 0:
                 i = index[k // decimation]
-                renderer.update_setpoint(now, target.pos[i], target.vel[i])
+                renderer.update_setpoint(now, target.pos[i], setpoint_vel[k // decimation])
             renderer.update_device(now, stylus.pos, stylus.vel)
             device = renderer.tick(now, dt)
         force[k] = device
@@ -123,8 +138,10 @@ def novice_trial(text: str, seed: int = 0, target: Trajectory | None = None,
 
 def training_session(text: str, target: Trajectory, trials: int = 5, alpha: float = 0.5,
                      seed: int = 0, config: RendererConfig = TRAINING_CONFIG,
-                     ) -> dict[str, list[TrialRecord]]:
+                     lead_out: float = 0.0) -> dict[str, list[TrialRecord]]:
     """Alternate unguided and guided trials; the novice learns (rate ``alpha``) from the guided.
+
+    Each guided trial holds the target's end ``lead_out`` s (:func:`run_trial`).
 
     Returns ``{'unguided': [...], 'guided': [...]}`` with ``trials + 1`` unguided records
     (before training and after each guided trial) and ``trials`` guided records.
@@ -133,7 +150,8 @@ def training_session(text: str, target: Trajectory, trials: int = 5, alpha: floa
     unguided = [run_trial(novice.hand())]
     guided = []
     for _ in range(trials):
-        guided.append(run_trial(novice.hand(), target, config, learning=novice))
+        guided.append(run_trial(novice.hand(), target, config, learning=novice,
+                                lead_out=lead_out))
         novice.end_trial(alpha)
         unguided.append(run_trial(novice.hand()))
     return {'unguided': unguided, 'guided': guided}

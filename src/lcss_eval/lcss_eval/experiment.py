@@ -32,6 +32,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from guidance.novice_trial import GUIDED_LEAD_OUT_S
 from haptic_teleop.graph import (
     SERVO_PRIORITY_ABOVE,
     Graph,
@@ -87,17 +88,9 @@ TRAINING_TRIALS, TRAINING_RATE = 3, 0.5
 #: Seconds the guiding skill holds the expert's start before it moves, in the novice's rest
 #: before its writing onset (0.42 s): the field leads the hand to the start first. Without it
 #: the guided hand began where it remembered the start, 3 mm off the expert's on 'b', and the
-#: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS).
+#: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS). It holds the end
+#: as long after the motion: guidance.novice_trial.GUIDED_LEAD_OUT_S, which the pure loop shares.
 GUIDED_LEAD_IN_S = 0.3
-#: Seconds the guiding skill holds the letter's end after its motion, as the lead-in holds the
-#: start: the guided hand lags the field by 60-80 ms, and its trial, which ends with the
-#: guidance, cut off the settle of its last pen lift (on 'b' the expert's last 6 samples). As
-#: long as the protocol's field waits for a lagging hand (guidance's max_lag); the training
-#: session's time-indexed field holds the end as long, so its novice also feels 0.1 s of rest
-#: at the letter's end. In the pure loop along the targets of three main jobs' guided trials it
-#: raised the SVR-guided 'b' of one from 96.0 to 98.6 % and moved the 17 other trials by -0.2
-#: to +1.0 points.
-GUIDED_LEAD_OUT_S = 0.1
 #: ... started this late (s) into its lead-in, the trial is repeated (:class:`GuidanceLate`):
 #: the hand's rest is 0.12 s longer than the lead-in.
 LEAD_IN_SLACK_S = 0.05
