@@ -14,6 +14,7 @@ from guidance.novice_trial import (
     run_trial,
     training_session,
 )
+from guidance.renderer import ForceRenderer
 from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
 from lcss_eval.metrics import score
@@ -42,15 +43,28 @@ def test_novice_improves_over_trials():
     assert np.isfinite(session['guided'][0].force).all()
 
 
-def test_a_guided_trial_with_a_lead_out_holds_the_end_of_the_letter_at_rest():
-    target = expert_trajectory('b', 1).shifted_to_zero()
+def test_a_guided_trial_with_a_lead_out_holds_the_end_of_the_letter_at_rest(monkeypatch):
+    full = expert_trajectory('b', 1).shifted_to_zero()
+    target = full[0:int(np.argmax(full.t > 1.6))]  # cut mid-stroke: it ends at 62 mm/s
+    setpoints = []
+    update = ForceRenderer.update_setpoint
+
+    def recorded(self, t, pos, vel):
+        setpoints.append((t, np.array(pos), np.array(vel)))
+        return update(self, t, pos, vel)
+
+    monkeypatch.setattr(ForceRenderer, 'update_setpoint', recorded)
     plain = run_trial(NoviceHand('b', 1), target).trajectory
+    setpoints.clear()
     held = run_trial(NoviceHand('b', 1), target, lead_out=GUIDED_LEAD_OUT_S).trajectory
     assert held.duration == pytest.approx(plain.duration + GUIDED_LEAD_OUT_S, abs=1e-9)
-    # the same trial up to the target's end; then the hand settles toward the held end
-    np.testing.assert_array_equal(held.pos[:len(plain)], plain.pos)
-    before = np.linalg.norm(plain.pos[-1] - target.pos[-1])
-    after = np.linalg.norm(held.pos[-1] - target.pos[-1])
-    assert after < before and np.linalg.norm(held.vel[-1]) < np.linalg.norm(plain.vel[-1])
+    np.testing.assert_array_equal(held.pos[:len(plain)], plain.pos)  # the same trial till then
+    after = [(p, v) for t, p, v in setpoints if t > target.duration]
+    assert len(after) == 9  # at 100 Hz after the end (1.61-1.69 s): the end, at rest
+    for pos, vel in after:
+        np.testing.assert_array_equal(pos, target.pos[-1])
+        np.testing.assert_array_equal(vel, np.zeros(3))
+    session = training_session('b', target, trials=1, seed=1, lead_out=GUIDED_LEAD_OUT_S)
+    assert session['guided'][0].trajectory.duration == pytest.approx(held.duration, abs=1e-9)
     with pytest.raises(ValueError, match='lead_out'):
         run_trial(NoviceHand('b', 1), target, lead_out=-0.1)

@@ -5,7 +5,8 @@ slower template) holding :class:`haptic_teleop.stylus.StylusSim`, integrated at 
 guided trial the device adds the force of :class:`guidance.renderer.ForceRenderer` - the very
 servo computation of the guidance node - fed with the target's setpoints at 100 Hz (as the
 learner streams them) and with the stylus state every tick; the trial lasts as long as the
-target. Unguided, the novice writes its own template alone.
+target and its held end (``lead_out``, as the node graph's skill holds it). Unguided, the novice
+writes its own template alone.
 
 Learning over trials (:func:`training_session`): after each guided trial the novice's plan
 moves toward what it felt while guided (:class:`haptic_teleop.hands.NoviceLearning`, the rule
@@ -53,7 +54,7 @@ TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_
 #: timing it feels, and a centre that waits for it teaches its own timing back: over novices
 #: 0-7 (scripts/novice_population.py) the unguided writing after the first guided trial fell
 #: from 88.4 / 86.2 / 79.5 % to 83.8 / 80.2 / 73.2 % with TRIAL_CONFIG's wait, and after the
-#: third 'ML' from 88.4 to 82.6 %.
+#: third 'ML' from 88.4 to 82.6 % (guided trials that ended with the target, before the lead-out).
 TRAINING_CONFIG = replace(TRIAL_CONFIG, timing_gain=0.0, max_lag=0.0)
 #: Seconds the guiding skill holds the letter's end after its motion in the novice study (the
 #: node graph: skill_learner's ``lead_out``; here :func:`run_trial`'s), as the lead-in holds
@@ -87,8 +88,8 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     The stylus starts at rest at ``start`` (default: the target's first point when guided,
     the hand's template start when not). The guided trial lasts ``target.duration`` and
     ``lead_out`` s more, in which the setpoints hold the target's end at rest (as
-    skill_learner's ``lead_out``). ``learning`` (whose :meth:`~NoviceLearning.hand` ``hand``
-    is) feels the trial.
+    skill_learner's ``lead_out``; 0, its default too: the trial ends with the target).
+    ``learning`` (whose :meth:`~NoviceLearning.hand` ``hand`` is) feels the trial.
     """
     if not 0.0 <= lead_out < np.inf:
         raise ValueError(f'lead_out must be finite and >= 0, got {lead_out}')

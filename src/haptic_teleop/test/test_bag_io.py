@@ -75,6 +75,7 @@ def test_killed_writer_leaves_finished_segments_readable(tmp_path: Path) -> None
         writer.add_topic(record.topic, record.msgtype)
         writer.write(record.topic, record.t_ns, record.data)
     # no close(): the process "died" with half a segment open
+    assert writer.finished_segments == 2  # 0-1 s and 1-2 s; 2-2.5 s is still open
     traj = bag_io.read_trajectory(tmp_path / 'live')
     assert len(traj) == 200
 

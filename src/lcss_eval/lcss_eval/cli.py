@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 
 from lcss_eval.metrics import DEFAULT_RATE_HZ, RESAMPLE_MODES, score, unmatched_expert_samples
 from lcss_eval.trajectory_io import load_trajectory
@@ -26,10 +27,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         expert = load_trajectory(args.expert, args.topic)
         candidate = load_trajectory(args.candidate, args.topic)
-        result = score(expert, candidate, args.resample)
+        result: dict[str, Any] = dict(score(expert, candidate, args.resample))
         if args.where:
-            result['unmatched_5'] = unmatched_expert_samples(
-                expert, candidate, resample_mode=args.resample).tolist()
+            count, among = unmatched_expert_samples(expert, candidate,
+                                                    resample_mode=args.resample)
+            result.update(unmatched_5=count, unmatched_5_among=among.tolist())
     except Exception as error:
         print(f'lcss_score: {type(error).__name__}: {error}', file=sys.stderr)
         return 1
@@ -42,26 +44,27 @@ def main(argv: list[str] | None = None) -> int:
     print(f'Frechet         {1e3 * result["frechet"]:6.2f} mm')
     print(f'end-point error {1e3 * result["endpoint_error_m"]:6.2f} mm')
     if args.where:
-        print(describe_unmatched(result['unmatched_5'], args.resample))
+        print(describe_unmatched(result['unmatched_5'], result['unmatched_5_among'],
+                                 args.resample))
     return 0
 
 
-def describe_unmatched(indices: list[int], resample_mode: str) -> str:
-    """One line: how many of the expert's scored samples went unmatched, and where (runs)."""
-    text = f'unmatched (5 %) {len(indices)} samples'
-    if not indices:
+def describe_unmatched(count: int, among: list[int], resample_mode: str) -> str:
+    """One line: how many of the expert's samples the LCSS (5 %) lost, and among which."""
+    text = f'unmatched (5 %) {count} samples'
+    if not count:
         return text
     timed = resample_mode == 'time'
     step = 1.0 / DEFAULT_RATE_HZ if timed else 1.0
-    runs, start = [], indices[0]
-    for previous, index in zip(indices, [*indices[1:], None]):
+    runs, start = [], among[0]
+    for previous, index in zip(among, [*among[1:], None]):
         if index != previous + 1:
             runs.append(f'{start * step:g}' if start == previous
                         else f'{start * step:g}-{previous * step:g}')
             start = index
-    where = 's after the writing began' if timed else "of the expert's resampled samples"
-    return f'{text}, at {", ".join(runs)} {where}'
-
+    where = 's after the writing began' if timed else "(the expert's resampled samples)"
+    return (f'{text}, among the {len(among)} at {", ".join(runs)} {where}: every longest '
+            'common subsequence holds the others')
 
 if __name__ == '__main__':
     sys.exit(main())

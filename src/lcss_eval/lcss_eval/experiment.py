@@ -88,8 +88,9 @@ TRAINING_TRIALS, TRAINING_RATE = 3, 0.5
 #: Seconds the guiding skill holds the expert's start before it moves, in the novice's rest
 #: before its writing onset (0.42 s): the field leads the hand to the start first. Without it
 #: the guided hand began where it remembered the start, 3 mm off the expert's on 'b', and the
-#: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS). It holds the end
-#: as long after the motion: guidance.novice_trial.GUIDED_LEAD_OUT_S, which the pure loop shares.
+#: first 5-10 samples of the letter went unmatched (1.9-3.7 % of its LCSS). After the motion
+#: it holds the letter's end for guidance.novice_trial.GUIDED_LEAD_OUT_S (0.1 s), which the pure
+#: loop shares.
 GUIDED_LEAD_IN_S = 0.3
 #: ... started this late (s) into its lead-in, the trial is repeated (:class:`GuidanceLate`):
 #: the hand's rest is 0.12 s longer than the lead-in.

@@ -37,6 +37,9 @@ DELTA_FLOOR_M = 0.001
 DEFAULT_RATE_HZ = 100.0
 RESAMPLE_MODES = ('time', 'normalized', 'arclength')
 _OFFSET_BLOCK = 32
+#: Largest match matrix (samples x samples) :func:`lcss_unmatched` fills: with its tables about
+#: 130 MB.
+MAX_TRACEBACK_CELLS = 10_000_000
 
 
 def as_txyz(traj: Any, rate_hz: float = DEFAULT_RATE_HZ) -> tuple[np.ndarray, np.ndarray]:
@@ -120,6 +123,11 @@ def trim_rest(t: np.ndarray, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return moving.t, moving.pos
 
 
+def _band_radius(window: int | None, n: int, m: int) -> int:
+    """Offsets ``|i - j|`` the match band spans: ``window``, at most the longer length."""
+    return max(n, m) if window is None or window >= max(n, m) else window
+
+
 def _match_rows(
     a: np.ndarray, b: np.ndarray, delta: np.ndarray, window: int | None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -130,8 +138,7 @@ def _match_rows(
     axis), in float32: the threshold test is exact to about 1e-6 of ``delta``.
     """
     n, m = len(a), len(b)
-    if window is None or window >= max(n, m):
-        window = max(n, m)
+    window = _band_radius(window, n, m)
     width = 2 * window + 1
     centre = a.mean(axis=0)
     a_axes = np.ascontiguousarray(((a - centre) / delta).T, dtype=np.float32)
@@ -197,39 +204,49 @@ def lcss_length(
 
 def lcss_unmatched(
     a: Any, b: Any, delta: float | Sequence[float], window: int | None = None
-) -> np.ndarray:
-    """Return the indices of ``a``'s samples outside one longest common subsequence with ``b``.
+) -> tuple[int, np.ndarray]:
+    """Return how many samples of ``a`` the LCSS with ``b`` leaves out, and which ones may be.
 
-    The subsequence is one of :func:`lcss_length`'s (same match relation), found by the
-    classic dynamic programme and its traceback: ``len(a)`` minus the count returned is the
-    LCSS length. Which samples go unmatched says where a writing lost its score.
+    Same match relation as :func:`lcss_length`; the count is ``len(a)`` minus its length.
+    Many longest common subsequences usually exist, and where they differ, which samples one
+    of them leaves out is arbitrary; the indices returned are the samples that at least one
+    leaves out (every other sample is in all of them), so every LCSS loses its count among
+    them: where a writing lost its score. Sample ``i`` is in all of them when leaving it out
+    shortens the longest: ``max_j F[i, j] + G[i + 1, j] < F[n, m]``, with ``F`` and ``G`` the
+    classic dynamic programme's tables of the prefixes and the suffixes. They hold ``len(a) x
+    len(b)`` cells each, at most :data:`MAX_TRACEBACK_CELLS` (letters at 100 Hz take a few
+    hundred thousand).
     """
     a, b, delta = _lcss_inputs(a, b, delta, window)
     n, m = len(a), len(b)
     if n == 0 or m == 0:
-        return np.arange(n)
+        return n, np.arange(n)
+    if n * m > MAX_TRACEBACK_CELLS:
+        raise ValueError(f'{n} x {m} samples are too many to locate the LCSS losses (at most '
+                         f'{MAX_TRACEBACK_CELLS} cells: 30 s each at 100 Hz)')
     packed, first = _match_rows(a, b, delta, window)
-    width = 1 - 2 * int(first[0])  # row i of the band holds columns i - window .. i + window
-    band = np.unpackbits(packed, axis=1, count=width, bitorder='little').astype(bool)
-    cols = first[:, None] + np.arange(width)
-    inside = (cols >= 0) & (cols < m)
+    width = 2 * _band_radius(window, n, m) + 1
     match = np.zeros((n, m), dtype=bool)
-    match[np.nonzero(inside)[0], cols[inside]] = band[inside]
+    for i in range(n):
+        lo, hi = max(0, int(first[i])), min(m, int(first[i]) + width)
+        if lo < hi:
+            row = np.unpackbits(packed[i], count=width, bitorder='little')
+            match[i, lo:hi] = row[lo - first[i]:hi - first[i]]
+    prefix = _lcs_table(match)  # prefix[i, j]: a[:i] with b[:j]
+    suffix = _lcs_table(match[::-1, ::-1])[n - 1::-1, ::-1]  # suffix[i, j]: a[i + 1:], b[j:]
+    longest = int(prefix[n, m])
+    without = (prefix[:n] + suffix).max(axis=1)  # the longest with sample i left out
+    return n - longest, np.flatnonzero(without == longest)
+
+
+def _lcs_table(match: np.ndarray) -> np.ndarray:
+    """Table ``T[i, j]``: the longest common subsequence of the first i rows and j columns."""
+    n, m = match.shape
     table = np.zeros((n + 1, m + 1), dtype=np.int32)
     for i in range(n):
         table[i + 1, 1:] = np.maximum.accumulate(
             np.maximum(table[i, 1:], table[i, :-1] + match[i]))
-    kept = np.zeros(n, dtype=bool)
-    i, j = n, m
-    while i and j:
-        if match[i - 1, j - 1] and table[i, j] == table[i - 1, j - 1] + 1:
-            kept[i - 1] = True
-            i, j = i - 1, j - 1
-        elif table[i - 1, j] == table[i, j]:
-            i -= 1
-        else:
-            j -= 1
-    return np.flatnonzero(~kept)
+    return table
 
 
 def lcss(a: Any, b: Any, delta: float | Sequence[float], window: int | None = None) -> float:
@@ -361,12 +378,12 @@ def unmatched_expert_samples(
     fraction: float = PROTOCOL_FRACTIONS[0],
     resample_mode: str = 'time',
     rate_hz: float = DEFAULT_RATE_HZ,
-) -> np.ndarray:
-    """Return the expert's samples that :func:`score`'s LCSS at ``fraction`` leaves unmatched.
+) -> tuple[int, np.ndarray]:
+    """Return how many expert samples :func:`score`'s LCSS at ``fraction`` lost, and among which.
 
-    Indices into the expert as it is scored: its resting head and tail dropped and resampled
-    (``'time'``: sample ``k`` is ``k / rate_hz`` s after the writing began). Their count over
-    the expert's sample count is what the LCSS score lost.
+    See :func:`lcss_unmatched`. Indices into the expert as it is scored: its resting head and
+    tail dropped and resampled (``'time'``: sample ``k`` is ``k / rate_hz`` s after the writing
+    began). The count over the expert's sample count is what the LCSS score lost.
     """
     ye, yc = _compared(as_txyz(expert, rate_hz), as_txyz(candidate, rate_hz), resample_mode,
                        rate_hz)

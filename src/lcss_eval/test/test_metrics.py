@@ -1,5 +1,7 @@
 """Numbers of the metrics: brute-force references, tslearn cross-checks, properties."""
 
+import itertools
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -48,20 +50,37 @@ def test_lcss_equals_brute_force_recursion():
         assert metrics.lcss_length(a, b, delta, window) == brute_lcss(a, b, delta, window)
 
 
-def test_lcss_unmatched_leaves_out_what_one_longest_common_subsequence_does():
+def brute_losses(a, b, delta, window):
+    """Count a's samples an LCSS loses and list those one leaves out, by trying all index sets."""
+    def near(i, j):
+        return np.all(np.abs(a[i] - b[j]) < delta) and (window is None or abs(i - j) <= window)
+
+    for length in range(min(len(a), len(b)), 0, -1):
+        held = [set(rows) for rows in itertools.combinations(range(len(a)), length)
+                for cols in itertools.combinations(range(len(b)), length)
+                if all(near(i, j) for i, j in zip(rows, cols))]
+        if held:
+            always = set.intersection(*held)
+            return len(a) - length, [i for i in range(len(a)) if i not in always]
+    return len(a), list(range(len(a)))
+
+
+def test_lcss_unmatched_counts_the_losses_among_the_samples_some_subsequence_leaves_out():
     rng = np.random.default_rng(5)
-    for _ in range(150):
-        n, m = rng.integers(1, 35, size=2)
-        window = None if rng.random() < 0.3 else int(rng.integers(0, 12))
-        a, b = rng.normal(size=(n, 3)), rng.normal(size=(m, 3))
-        delta = rng.uniform(0.2, 1.5, size=3)
-        unmatched = metrics.lcss_unmatched(a, b, delta, window)
-        kept = np.setdiff1d(np.arange(n), unmatched)
-        assert len(kept) == brute_lcss(a, b, delta, window)
-        # the kept samples of a match a subsequence of b in order: one of the longest
-        assert brute_lcss(a[kept], b, delta, None if window is None else window + n) == len(kept)
-    np.testing.assert_array_equal(metrics.lcss_unmatched(np.zeros((3, 2)), np.zeros((0, 2)),
-                                                         0.1), [0, 1, 2])
+    for _ in range(200):
+        n, m = rng.integers(1, 7, size=2)
+        window = None if rng.random() < 0.3 else int(rng.integers(0, 4))
+        a, b = rng.normal(size=(n, 2)), rng.normal(size=(m, 2))
+        delta = rng.uniform(0.3, 1.5, size=2)
+        count, among = metrics.lcss_unmatched(a, b, delta, window)
+        assert (count, among.tolist()) == brute_losses(a, b, delta, window)
+        assert count == n - metrics.lcss_length(a, b, delta, window)
+    count, among = metrics.lcss_unmatched(np.zeros(3), np.zeros(0), 0.1)
+    assert count == 3 and among.tolist() == [0, 1, 2]
+    count, among = metrics.lcss_unmatched(np.zeros(0), np.zeros(4), 0.1)
+    assert count == 0 and among.tolist() == []
+    with pytest.raises(ValueError, match='too many'):
+        metrics.lcss_unmatched(np.zeros((4000, 1)), np.zeros((3000, 1)), 0.1, 10)
 
 
 def test_unmatched_expert_samples_are_where_the_candidate_left_the_letter():
@@ -69,10 +88,15 @@ def test_unmatched_expert_samples_are_where_the_candidate_left_the_letter():
     off = xyz.copy()
     off[200:220, 2] += 0.003  # 3 mm above the letter for 20 samples (0.2 s) in the middle
     scores = metrics.score((t, xyz), (t, off))
-    unmatched = metrics.unmatched_expert_samples((t, xyz), (t, off))
-    assert scores['lcss_5'] == 1.0 - len(unmatched) / 401  # 4 s resampled at 100 Hz
-    assert 18 <= len(unmatched) <= 22 and np.all((unmatched >= 195) & (unmatched < 225))
-    assert len(metrics.unmatched_expert_samples((t, xyz), (t, xyz))) == 0
+    count, among = metrics.unmatched_expert_samples((t, xyz), (t, off))
+    samples = len(metrics.resample(t, xyz, 'time', 100.0)[0])  # as the score resamples
+    assert count == samples - round(scores['lcss_5'] * samples)
+    assert 18 <= count <= 22
+    # the lifted samples are among them; so are others of this slow letter, which a longest
+    # subsequence can skip instead, matching the lifted part's neighbours up to 20 samples away
+    assert set(range(200, 220)) <= set(among.tolist())
+    assert len(among) < samples / 2
+    assert metrics.unmatched_expert_samples((t, xyz), (t, xyz))[0] == 0
 
 
 def test_lcss_matches_tslearn_in_1d_with_sakoe_chiba_window():

@@ -111,12 +111,13 @@ def test_lcss_score_cli(tmp_path):
     xyz[100:110, 2] += 0.003  # 3 mm above the letter for 0.1 s, 1 s after the writing began
     save_npz(tmp_path / 'lifted.npz', t, xyz)
     pair = ('--expert', str(tmp_path / 'e100.npz'), '--candidate', str(tmp_path / 'lifted.npz'))
-    where = run_cli(*pair, '--where')
-    assert where.stdout.splitlines()[-1] == (
-        'unmatched (5 %) 10 samples, at 1-1.09 s after the writing began'), where.stdout
+    where = run_cli(*pair, '--where').stdout.splitlines()[-1]
+    assert where.startswith('unmatched (5 %) 10 samples, among the '), where
+    assert where.endswith(' s after the writing began: every longest common subsequence holds '
+                          'the others'), where
     both = json.loads(run_cli(*pair, '--where', '--json').stdout)
-    assert both['unmatched_5'] == list(range(100, 110))
-    assert both['lcss_5'] == pytest.approx(1.0 - 10 / 301)
+    assert both['unmatched_5'] == 10 and round(both['lcss_5'] * 301) == 301 - 10
+    assert set(range(100, 110)) <= set(both['unmatched_5_among'])
     missing = run_cli('--expert', str(tmp_path / 'nope.npz'), '--candidate', 'x.npz')
     assert missing.returncode == 1 and 'no such trajectory' in missing.stderr
     assert run_cli('--help').returncode == 0
