@@ -133,32 +133,30 @@ def _match_rows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-row match bits (packed little-endian) and the first column of each row.
 
-    The band is built in blocks of offsets ``j - i`` with contiguous vector operations on
-    coordinates centred and scaled by ``1 / delta`` (a match is then ``|a - b| < 1`` on every
-    axis), in float32: the threshold test is exact to about 1e-6 of ``delta``.
+    The band is built in blocks of offsets ``j - i`` with contiguous vector operations, the
+    test ``|a_k - b_k| < delta_k`` on every axis ``k`` taken in float64 as Eq. 5 states it, so it
+    is the same either way round.
     """
     n, m = len(a), len(b)
     window = _band_radius(window, n, m)
     width = 2 * window + 1
-    centre = a.mean(axis=0)
-    a_axes = np.ascontiguousarray(((a - centre) / delta).T, dtype=np.float32)
-    padded = np.full((b.shape[1], window + max(n, m) + window), np.nan, dtype=np.float32)
-    padded[:, window:window + m] = ((b - centre) / delta).T
+    a_axes = np.ascontiguousarray(a.T)
+    padded = np.full((b.shape[1], window + max(n, m) + window), np.nan)
+    padded[:, window:window + m] = b.T
     ok_t = np.empty((width, n), dtype=bool)
-    worst = np.empty((_OFFSET_BLOCK, n), dtype=np.float32)
-    diff = np.empty((_OFFSET_BLOCK, n), dtype=np.float32)
+    diff = np.empty((_OFFSET_BLOCK, n))
+    near = np.empty((_OFFSET_BLOCK, n), dtype=bool)
     with np.errstate(invalid='ignore'):
         for c0 in range(0, width, _OFFSET_BLOCK):
             rows = min(_OFFSET_BLOCK, width - c0)
-            acc, tmp = worst[:rows], diff[:rows]
+            ok, out, axis_ok = ok_t[c0:c0 + rows], diff[:rows], near[:rows]
             for k in range(a.shape[1]):
                 shifted = sliding_window_view(padded[k, c0:c0 + rows + n - 1], n)
-                out = acc if k == 0 else tmp
                 np.subtract(a_axes[k], shifted, out=out)
                 np.abs(out, out=out)
+                np.less(out, delta[k], out=ok if k == 0 else axis_ok)
                 if k:
-                    np.maximum(acc, tmp, out=acc)
-            np.less(acc, 1.0, out=ok_t[c0:c0 + rows])
+                    np.logical_and(ok, axis_ok, out=ok)
     packed = np.packbits(ok_t.T, axis=1, bitorder='little')
     return packed, np.arange(n, dtype=np.int64) - window
 

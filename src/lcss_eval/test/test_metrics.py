@@ -40,13 +40,18 @@ def brute_dp(a, b, frechet):
     return table[n, m]
 
 
+def random_pairs(seed, count, longest, widest, dims):
+    """``count`` random (a, b, per-axis delta, window or None) of up to ``longest`` samples."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        n, m = rng.integers(1, longest + 1, size=2)
+        window = None if rng.random() < 0.3 else int(rng.integers(0, widest + 1))
+        yield (rng.normal(size=(n, dims)), rng.normal(size=(m, dims)),
+               rng.uniform(0.2, 1.5, size=dims), window)
+
+
 def test_lcss_equals_brute_force_recursion():
-    rng = np.random.default_rng(1)
-    for _ in range(150):
-        n, m = rng.integers(1, 35, size=2)
-        window = None if rng.random() < 0.3 else int(rng.integers(0, 12))
-        a, b = rng.normal(size=(n, 3)), rng.normal(size=(m, 3))
-        delta = rng.uniform(0.2, 1.5, size=3)
+    for a, b, delta, window in random_pairs(1, 150, 34, 11, 3):
         assert metrics.lcss_length(a, b, delta, window) == brute_lcss(a, b, delta, window)
 
 
@@ -66,15 +71,10 @@ def brute_losses(a, b, delta, window):
 
 
 def test_lcss_unmatched_counts_the_losses_among_the_samples_some_subsequence_leaves_out():
-    rng = np.random.default_rng(5)
-    for _ in range(200):
-        n, m = rng.integers(1, 7, size=2)
-        window = None if rng.random() < 0.3 else int(rng.integers(0, 4))
-        a, b = rng.normal(size=(n, 2)), rng.normal(size=(m, 2))
-        delta = rng.uniform(0.3, 1.5, size=2)
+    for a, b, delta, window in random_pairs(5, 200, 6, 3, 2):
         count, among = metrics.lcss_unmatched(a, b, delta, window)
         assert (count, among.tolist()) == brute_losses(a, b, delta, window)
-        assert count == n - metrics.lcss_length(a, b, delta, window)
+        assert count == len(a) - metrics.lcss_length(a, b, delta, window)
     count, among = metrics.lcss_unmatched(np.zeros(3), np.zeros(0), 0.1)
     assert count == 3 and among.tolist() == [0, 1, 2]
     count, among = metrics.lcss_unmatched(np.zeros(0), np.zeros(4), 0.1)
@@ -221,6 +221,14 @@ def test_bad_input_is_refused():
 
 series = arrays(np.float64, st.tuples(st.integers(1, 25), st.just(3)),
                 elements=st.floats(-1.0, 1.0, allow_nan=False))
+
+
+def test_a_difference_of_exactly_delta_is_no_match_either_way_round():
+    # found by the property below: in float32, centred on one side's mean and scaled by
+    # 1 / delta, 0.03125 - 0 came out under delta one way round
+    a, b = np.zeros((12, 3)), np.zeros((13, 3))
+    b[0, 0], b[5, 0] = 1.0, 0.03125
+    assert metrics.lcss_length(a, b, 0.03125) == metrics.lcss_length(b, a, 0.03125) == 11
 
 
 @settings(max_examples=60, deadline=None)
