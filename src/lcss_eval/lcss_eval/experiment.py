@@ -117,6 +117,13 @@ MIN_RATE_HZ = 50.0
 #: ... as did one with a longer gap, within or at the head of the scored window (s): the
 #: graph's stale timeout. With the head of a letter missing, its time base is shifted.
 MAX_GAP_S = 0.1
+#: ... and a novice trial's /omni/pose with a gap longer than this (s). The simulated device
+#: delivers a pose per 2 ms of device time and catches up on a stall of up to 0.25 s, so a gap
+#: in its stamps means its hand fell behind real time or messages were lost: the recorded
+#: writing is stretched in time. The 81 novice recordings of three main jobs kept gaps of
+#: 2.4-3.8 ms but one, 85 ms, whose unguided 'b' was scored 61.7 % against 69.7-71.3 % in the
+#: two others.
+DEVICE_MAX_GAP_S = 0.02
 NOTES = [
     "The expert of each letter is this run's recording of the arm (/arm/ee_pose) while the "
     "shipped demo's /omni/pose and /omni/twist were replayed through workspace_mapper; "
@@ -328,20 +335,21 @@ class Experiment:
         return {k: result[k] for k in SCORE_KEYS}
 
     def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
-             window: tuple[float, float] = (-np.inf, np.inf)) -> Path:
+             window: tuple[float, float] = (-np.inf, np.inf), max_gap: float = MAX_GAP_S
+             ) -> Path:
         """Trajectory of a bag to trajectories/<l>_<role>.npz, its rests kept.
 
         Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. Only the
         samples stamped within ``window`` (first, last; s) are kept. The score drops the
         resting head and tail, once: the rest rule applied to a trimmed trajectory again
         would take a slow end for rest (the smoothing sees a new edge). A recording that lost
-        messages (:func:`check_stream`) raises :class:`MessagesLost`: a trial is repeated, a
-        stage (the expert's replay) fails.
+        messages (:func:`check_stream`, gaps up to ``max_gap`` s) raises
+        :class:`MessagesLost`: a trial is repeated, a stage (the expert's replay) fails.
         """
         t, xyz = load_trajectory(bag, topic)
         inside = (t >= window[0]) & (t <= window[1])
         t, xyz = t[inside], xyz[inside]
-        check_stream(t, window[0], f'{bag.name}: {topic}')
+        check_stream(t, window[0], f'{bag.name}: {topic}', max_gap)
         if topic.startswith('/omni/'):
             xyz = _workspace_map().to_robot(xyz)
         path = self.out / 'trajectories' / f'{letter}_{role}.npz'
@@ -613,7 +621,8 @@ class Experiment:
             moved = target_t[np.argmax(np.linalg.norm(target_xyz - target_xyz[0], axis=1)
                                        > HELD_TOL_M)]
             timing = {'skill_start_after_onset_s': round(float(moved) - onset, 3)}
-        scores = {**self.evaluate(expert, self.save(letter, role, bag, '/omni/pose', window)),
+        written = self.save(letter, role, bag, '/omni/pose', window, DEVICE_MAX_GAP_S)
+        scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),
                   'learned': bool(ended['learned'])}
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
@@ -816,20 +825,20 @@ def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_p
                                    in loop_priorities(requested).items()) + '.')
 
 
-def check_stream(t: np.ndarray, begin: float, what: str) -> None:
+def check_stream(t: np.ndarray, begin: float, what: str, max_gap: float = MAX_GAP_S) -> None:
     """Raise :class:`MessagesLost` if a recorded stream lost messages.
 
     ``t``: its stamps (s) kept from ``begin`` on (-inf: all). Lost: a mean rate below
-    :data:`MIN_RATE_HZ`, or a gap longer than :data:`MAX_GAP_S` between samples or after
+    :data:`MIN_RATE_HZ`, or a gap longer than ``max_gap`` s between samples or after
     ``begin``.
     """
     if len(t) < 2:
         raise MessagesLost(f'{what}: {len(t)} samples')
     rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
     gap = max(float(np.max(np.diff(t))), t[0] - begin if np.isfinite(begin) else 0.0)
-    if rate < MIN_RATE_HZ or gap > MAX_GAP_S:
+    if rate < MIN_RATE_HZ or gap > max_gap:
         raise MessagesLost(f'{what} at {rate:.0f} Hz with gaps up to {1e3 * gap:.0f} ms (limits '
-                           f'{MIN_RATE_HZ:.0f} Hz, {1e3 * MAX_GAP_S:.0f} ms): messages were '
+                           f'{MIN_RATE_HZ:.0f} Hz, {1e3 * max_gap:.0f} ms): messages were '
                            'lost, is the machine overloaded?')
 
 

@@ -240,7 +240,7 @@ def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_pat
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
     import numpy as np
 
-    from lcss_eval.experiment import MessagesLost, check_stream
+    from lcss_eval.experiment import DEVICE_MAX_GAP_S, MessagesLost, check_stream
 
     t = np.arange(300) * 0.01 + 5.0  # 3 s of a 100 Hz stream
     check_stream(t, -np.inf, 'whole')
@@ -251,6 +251,12 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
                                  (t[:1], -np.inf, '1 samples')):
         with pytest.raises(MessagesLost, match=limit):
             check_stream(stamps, begin, 'lost')
+    device = np.arange(1500) * 0.002 + 5.0  # 3 s of the simulated device's 500 Hz poses
+    check_stream(device, 5.0, 'whole device stream', DEVICE_MAX_GAP_S)
+    behind = np.delete(device, np.s_[700:742])  # its hand fell 84 ms behind real time
+    check_stream(behind, 5.0, 'a 100 Hz stream could lose that')
+    with pytest.raises(MessagesLost, match='gaps up to 86 ms .limits 50 Hz, 20 ms.'):
+        check_stream(behind, 5.0, 'lost', DEVICE_MAX_GAP_S)
 
 
 def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkeypatch, capsys):
