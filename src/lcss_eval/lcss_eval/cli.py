@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+import numpy as np
+
 from lcss_eval.metrics import DEFAULT_RATE_HZ, RESAMPLE_MODES, score, unmatched_expert_samples
 from lcss_eval.trajectory_io import load_trajectory
 
@@ -22,7 +24,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--resample', choices=RESAMPLE_MODES, default='time')
     parser.add_argument('--json', action='store_true', help='print JSON')
     parser.add_argument('--where', action='store_true',
-                        help="also list the expert's samples the LCSS (5 %%) left unmatched")
+                        help="also how many of the expert's samples the LCSS (5 %%) lost, and "
+                        'among which')
     args = parser.parse_args(argv)
     try:
         expert = load_trajectory(args.expert, args.topic)
@@ -56,12 +59,10 @@ def describe_unmatched(count: int, among: list[int], resample_mode: str) -> str:
         return text
     timed = resample_mode == 'time'
     step = 1.0 / DEFAULT_RATE_HZ if timed else 1.0
-    runs, start = [], among[0]
-    for previous, index in zip(among, [*among[1:], None]):
-        if index != previous + 1:
-            runs.append(f'{start * step:g}' if start == previous
-                        else f'{start * step:g}-{previous * step:g}')
-            start = index
+    indices = np.asarray(among)
+    breaks = np.flatnonzero(np.diff(indices) != 1)  # runs of consecutive samples
+    runs = [f'{a * step:g}' if a == b else f'{a * step:g}-{b * step:g}'
+            for a, b in zip(indices[np.r_[0, breaks + 1]], indices[np.r_[breaks, -1]])]
     where = 's after the writing began' if timed else "(the expert's resampled samples)"
     return (f'{text}, among the {len(among)} at {", ".join(runs)} {where}: every longest '
             'common subsequence holds the others')

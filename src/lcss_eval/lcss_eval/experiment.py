@@ -397,8 +397,8 @@ class Experiment:
         """Run ``trial()``, repeated when it was lost (:class:`TrialLost`).
 
         At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report. A
-        lost trial's recording is stopped, then its device, or ``recover()`` runs instead
-        (what it says joins the note).
+        lost trial's recording is stopped, then ``recover()`` runs (by default
+        :meth:`stop_device`); what it says, if anything, joins the note.
         """
         from std_srvs.srv import Trigger
 
@@ -410,11 +410,8 @@ class Experiment:
                 try:
                     # Not a trigger: the recording may already be stopped ('not recording').
                     self.graph.call(Trigger, '/bag_recorder/stop')
-                    if recover is None:
-                        self.graph.stop('omni_device_node')
-                        said = ''
-                    else:
-                        said = f'; {recover()}'
+                    done = (recover or self.stop_device)()
+                    said = f'; {done}' if done else ''
                 except GraphError as cleanup:
                     raise GraphError(f'{cleanup} (cleaning up after a lost trial: {error})'
                                      ) from error
@@ -424,6 +421,11 @@ class Experiment:
                 note = f'{what}: {error}{said}; attempt {attempt} of {SKILL_ATTEMPTS}'
                 self.report['notes'].append(note)
                 self.progress.say(note)
+
+    def stop_device(self) -> str:
+        """Stop the novice's device (a lost trial's; the next starts a fresh one); says nothing."""
+        self.graph.stop('omni_device_node')
+        return ''
 
     # stages ---------------------------------------------------------------------------
     def start_graph(self) -> None:

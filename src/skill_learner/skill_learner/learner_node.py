@@ -361,12 +361,10 @@ class SkillLearnerNode(Node):
             pos = self.policy.lead_compensated(pos, measured_at, self._sent)
         if t < 0.0 or self._motion_end is not None:
             vel = np.zeros(3)  # the lead-in and the lead-out hold still
+        elif self._vprev_measured:
+            vel = self.policy.step(pos, linear_of(self.twist), t)
         else:
-            if self._vprev_measured:
-                prev = linear_of(self.twist)
-            else:
-                prev = self._sent[-1][1] if self._sent else np.zeros(3)
-            vel = self.policy.step(pos, prev, t)
+            vel = self.policy.step(pos, self._sent[-1][1] if self._sent else np.zeros(3), t)
         stamp = now.to_msg()
         self._sent.append((now.nanoseconds * 1e-9, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))
