@@ -107,6 +107,14 @@ class NodeProcess:
                 self.popen.wait(5)
         return self.popen.returncode
 
+    def pause(self, seconds: float) -> None:
+        """SIGSTOP, sleep ``seconds``, SIGCONT: a stall as on an overloaded machine."""
+        self.popen.send_signal(signal.SIGSTOP)
+        try:
+            time.sleep(seconds)
+        finally:
+            self.popen.send_signal(signal.SIGCONT)
+
     def kill(self) -> None:
         """SIGKILL at once (fault injection)."""
         if self.alive():

@@ -166,8 +166,8 @@ def stream_skill(graph, subs: dict, ready: Callable[[dict], bool], what: str,
     """Start the skill; wait until ``ready(received)``, then ``hold_s`` more, still running.
 
     ``received`` maps each of ``subs``' keys to the messages received since this start. The
-    learner ends its stream when the arm status goes stale, and a stalled machine can starve
-    it of arm status for longer than its stale_timeout before the fault is injected: that is
+    learner ends its stream when the arm status goes stale or the stream stalls, and a stalled
+    machine can do either for longer than its stale_timeout before the fault is injected: that is
     the test's precondition failing, not the property under test, so the skill is started
     again (at most ``attempts`` times). A stream that ends for any other reason fails.
     """
@@ -175,7 +175,8 @@ def stream_skill(graph, subs: dict, ready: Callable[[dict], bool], what: str,
         end = _stream_once(graph, subs, ready, what, hold_s)
         if end is None:
             return
-        assert 'arm status lost' in end['reason'], f'the stream ended before {what}: {end}'
+        assert 'arm status lost' in end['reason'] or 'stream stalled' in end['reason'], \
+            f'the stream ended before {what}: {end}'
         print(f'attempt {attempt} of {attempts}: the stream ended before the fault (a stalled '
               f'machine): {end}')
         time.sleep(0.3)  # guidance's force of the ended stream ramps out (stale after 0.1 s)
@@ -343,6 +344,26 @@ def test_arm_killed_learner_stops_streaming_and_says_why(ros_graph, skill_store)
     stale = learner_params(skill_store)['stale_timeout']
     assert stamp_s(streamed[-1]) <= t_pose + stale + 0.015
     assert norm3(cmds[-1].twist.linear) == 0.0  # and the learner sent an explicit zero
+
+
+def test_learner_stalled_mid_skill_ends_its_stream_in_error(ros_graph, skill_store):
+    subs = start_skill_graph(ros_graph, skill_store, guidance=False)
+    stream_skill(ros_graph, subs, lambda new: len(new['cmd']) > 30, 'the skill stream')
+    learner = next(p for p in ros_graph.processes if p.name == 'learner')
+    running = len(subs['state'])
+    stale = learner_params(skill_store)['stale_timeout']
+    learner.pause(2 * stale)  # the arm halts on the stale commands meanwhile
+    resumed = time.time()
+    ros_graph.wait_until(lambda: len(subs['state']) > running, 5.0,
+                         '/skill/state after the learner resumed')
+    state = states(subs['state'])[running]
+    # the skill's time went on through the stall: going on would jump along the letter
+    assert state['state'] == 'error', state
+    assert 'stream stalled' in state['reason'] or 'arm status lost' in state['reason'], state
+    time.sleep(0.3)
+    moving = [c for c in subs['cmd'] if stamp_s(c) > resumed and norm3(c.twist.linear) > 0.0]
+    assert not moving, f'{len(moving)} commands moved the arm after the stall'
+    assert norm3(max(subs['cmd'], key=stamp_s).twist.linear) == 0.0
 
 
 def _mcap_messages(bag: Path) -> dict[str, int]:

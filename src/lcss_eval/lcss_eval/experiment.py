@@ -152,7 +152,7 @@ class TrialLost(GraphError):
 
 
 class SkillLost(TrialLost):
-    """The learner refused or stopped a skill because the arm status went stale."""
+    """The learner refused or stopped a skill: the arm status went stale, or its stream stalled."""
 
 
 class RecordingLate(TrialLost):
@@ -370,7 +370,8 @@ class Experiment:
     def run_skill(self, limit_s: float) -> tuple[float, bool]:
         """Start the loaded skill, wait for its end; return (duration, ended by itself).
 
-        Raises :class:`SkillLost` when the learner stopped because the arm status went stale.
+        Raises :class:`SkillLost` when the learner stopped in error (a stale arm status, a stalled
+        stream).
         """
         from std_srvs.srv import Trigger
 

@@ -13,8 +13,9 @@ guided hand that lags is led to the letter's end); ``~/stop`` stops it.
 Each command answers one arm status (pose and twist of one stamp), as a controller that runs
 in step with its hardware: the arm applies it at its next tick whatever the two clocks'
 phase, so the delay the learned field sees is always the same. A watchdog ends the stream
-when the arm status goes stale; it also ends after the skill's end and its lead-out, or on
-~/stop.
+when the arm status goes stale, and the tick when the stream itself stalled (no command for
+longer than the stale timeout: the arm halted); it also ends after the skill's end and its
+lead-out, or on ~/stop.
 """
 
 from __future__ import annotations
@@ -82,7 +83,8 @@ class SkillLearnerNode(Node):
             'start, so the guidance field leads a lagging hand to the end.')
         self.stale_s = ros_util.declare_float(
             self, 'stale_timeout', ros_util.STALE_AFTER_S, 0.02, 1.0,
-            'Arm status older than this (s) is stale: the stream stops.')
+            'Arm status older than this (s), or a stream without a command as long, is stale: '
+            'the stream stops.')
         self.cmd_pub = self.create_publisher(TwistStamped, '/arm/cmd_vel', ros_util.STREAM_QOS)
         self.target_pub = self.create_publisher(PoseStamped, '/skill/target',
                                                 ros_util.STREAM_QOS)
@@ -342,6 +344,13 @@ class SkillLearnerNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
+        silent = now.nanoseconds * 1e-9 - self._sent[-1][0] if self._sent else 0.0
+        if silent > self.stale_s:
+            # The arm halted on the stale commands, and the skill's time went on: going on
+            # would jump along the letter (or past its end), not write it.
+            self._halt('error', f'the stream stalled: no command for {silent:.3f} s '
+                                f'(stale after {self.stale_s:.3f} s)')
+            return
         # The skill's time: negative during the lead-in, which holds the start; past the
         # motion's end during the lead-out, which holds the end.
         t = now.nanoseconds * 1e-9 - self.t_start - self._lead_in
