@@ -92,3 +92,10 @@ def test_reduced_experiment_novice_learns_from_guidance(reduced_run):
     # measured 45.3 -> 76.1 % after one guided trial at learning rate 0.5
     assert after >= before + 0.1, (before, after)
     assert '| trial 1: guided / unguided after |' in reduced_run[1]
+    # each guided trial keeps its own guidance centre (the training trial's once overwrote
+    # the guided trial's, which the guidance figure then drew)
+    traj = reduced_run[0] / 'trajectories'
+    with np.load(traj / '3_novice_guided_svr_target.npz') as guided, \
+            np.load(traj / '3_novice_training_1_guided_target.npz') as training:
+        assert len(guided['t']) > 100 and len(training['t']) > 100
+        assert not np.array_equal(guided['xyz'], training['xyz'])

@@ -617,7 +617,7 @@ class Experiment:
         if learner is not None:
             target_t, target_xyz = load_trajectory(bag, '/skill/target')
             window = (max(onset, target_t[0]), target_t[-1])
-            self.save(letter, f'guidance_target_{learner}', bag, '/skill/target')
+            self.save(letter, f'{role}_target', bag, '/skill/target')
             # How late the guiding skill moved (its first target off the held start) after
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
             # pen-lowering follows about 0.1 s later).

@@ -243,7 +243,7 @@ def plot_guidance(report: dict, traj_dir: Path, fig_dir: Path) -> list[Path]:
     """Guidance centre and the guided novice per letter and learner (the paper's Fig. 10).
 
     Drawn with :func:`guidance.visualize.plot_guidance` in the device frame, from
-    trajectories/<letter>_guidance_target_<learner>.npz and <letter>_novice_guided_<learner>.
+    trajectories/<letter>_novice_guided_<learner>_target.npz and <letter>_novice_guided_<learner>.
     """
     from guidance.visualize import plot_guidance as draw
     from haptic_teleop.handwriting import PEN_DOWN_Z
@@ -264,7 +264,7 @@ def plot_guidance(report: dict, traj_dir: Path, fig_dir: Path) -> list[Path]:
     written = []
     for letter in report['letters']:
         for learner in LEARNERS:
-            target = device(f'{letter}_guidance_target_{learner}')
+            target = device(f'{letter}_novice_guided_{learner}_target')
             if target is None or len(target) < 2:
                 continue
             path = fig_dir / f'guidance_{letter}_{learner}.png'

@@ -23,7 +23,7 @@ def synthetic_report(tmp_path):
     traj = tmp_path / 'trajectories'
     te, xe = synthetic_letter()
     save_npz(traj / '3_expert.npz', te, xe)
-    save_npz(traj / '3_guidance_target_nn.npz', te, xe)
+    save_npz(traj / '3_novice_guided_nn_target.npz', te, xe)
     save_npz(traj / '3_novice_guided_nn.npz', *synthetic_letter(0.001))
     entries = {}
     for learner, offset in (('nn', 0.0005), ('svr', 0.004)):
