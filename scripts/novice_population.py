@@ -39,6 +39,7 @@ from haptic_teleop.files import write_text_atomically
 from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
 from lcss_eval.metrics import score
+from skill_learner.policy import MAX_HOLD_S
 
 GUIDED_TARGET, GAIN_TARGET = 90.0, 25.0
 
@@ -107,8 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error('--rate must be in [0, 1]')
     if not (0.0 <= args.max_lag <= 0.1 and 0.0 <= args.training_max_lag <= 0.1):
         parser.error("--max-lag and --training-max-lag must be in [0, 0.1] s (guidance's range)")
-    if not 0.0 <= args.lead_out <= 2.0:
-        parser.error("--lead-out must be in [0, 2] s (skill_learner's range)")
+    if not 0.0 <= args.lead_out <= MAX_HOLD_S:
+        parser.error(f"--lead-out must be in [0, {MAX_HOLD_S:g}] s (skill_learner's range)")
     config = dataclasses.replace(TRIAL_CONFIG, max_lag=args.max_lag)
     training = dataclasses.replace(TRAINING_CONFIG, max_lag=args.training_max_lag,
                                    timing_gain=TRIAL_CONFIG.timing_gain)

@@ -620,10 +620,10 @@ class Experiment:
             self.save(letter, f'{role}_target', bag, '/skill/target')
             # How late the guiding skill moved (its first target off the held start) after
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
-            # pen-lowering follows about 0.1 s later).
-            moved = target_t[np.argmax(np.linalg.norm(target_xyz - target_xyz[0], axis=1)
-                                       > HELD_TOL_M)]
-            timing = {'skill_start_after_onset_s': round(float(moved) - onset, 3)}
+            # pen-lowering follows about 0.1 s later); None if it never moved.
+            off = np.linalg.norm(target_xyz - target_xyz[0], axis=1) > HELD_TOL_M
+            timing = {'skill_start_after_onset_s':
+                      round(float(target_t[np.argmax(off)]) - onset, 3) if off.any() else None}
         written = self.save(letter, role, bag, '/omni/pose', window, DEVICE_MAX_GAP_S)
         scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),

@@ -40,7 +40,7 @@ from haptic_teleop.bag_io import BagError, read_trajectory
 from haptic_teleop.paths import resolve_inside
 from haptic_teleop.ros_msgs import json_msg, linear_of, pose_msg, position_of, twist_msg
 from skill_learner.model_store import LEARNERS, load_model, model_dir, train_and_store
-from skill_learner.policy import SkillPolicy
+from skill_learner.policy import MAX_HOLD_S, SkillPolicy
 
 FRAME = 'arm_base'
 #: At most this many progress messages per second during training.
@@ -74,11 +74,11 @@ class SkillLearnerNode(Node):
             'V_prev input of the field: the last command sent (as in training and rollouts, '
             'where the motion is the command) or the measured /arm/ee_twist.')
         ros_util.declare_float(
-            self, 'lead_in', 0.0, 0.0, 2.0,
+            self, 'lead_in', 0.0, 0.0, MAX_HOLD_S,
             'Seconds the stream holds the start before the skill moves: zero commands, the '
             "arm's pose as /skill/target, so the guidance field leads a hand to the start.")
         ros_util.declare_float(
-            self, 'lead_out', 0.0, 0.0, 2.0,
+            self, 'lead_out', 0.0, 0.0, MAX_HOLD_S,
             'Seconds the stream holds the end after the skill moved, as the lead-in holds the '
             'start, so the guidance field leads a lagging hand to the end.')
         self.stale_s = ros_util.declare_float(

@@ -14,6 +14,9 @@ import numpy as np
 from haptic_teleop.trajectory import Trajectory
 from skill_learner.base import SkillEstimator
 
+#: Longest hold of the start before the skill moves (lead-in) or of its end after it (s).
+MAX_HOLD_S = 2.0
+
 
 class SkillPolicy:
     """Maps the live arm state to the next velocity command through a fitted estimator."""
