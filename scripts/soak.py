@@ -34,6 +34,8 @@ import time
 
 import numpy as np
 
+from haptic_teleop.bag_io import read_stamps
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -83,17 +85,6 @@ def jitter_p99(stamps: np.ndarray, rate: float) -> float:
     if len(stamps) < 3:
         return float('nan')
     return float(np.percentile(np.abs(np.diff(np.sort(stamps)) - 1.0 / rate), 99))
-
-
-def bag_stamps(bag: Path, topics: list[str]) -> dict[str, np.ndarray]:
-    """Header stamps (s) per topic of a recorded bag."""
-    from haptic_teleop.bag_io import deserialize, read_records
-
-    out: dict[str, list[float]] = {topic: [] for topic in topics}
-    for record in read_records(bag, topics):
-        header = deserialize(record.data, record.msgtype).header
-        out[record.topic].append(header.stamp.sec + header.stamp.nanosec * 1e-9)
-    return {topic: np.array(values) for topic, values in out.items()}
 
 
 def start_graph(graph: RosGraph, data: Path, glyph: str, servo_priority: int = 0) -> None:
@@ -185,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         stop.set()
         graph.close()
     recorded_topics = [t for t in TOPICS if t in RECORDED]
-    recorded = bag_stamps(work / 'bags' / 'soak', recorded_topics) if stopped.success else {}
+    recorded = read_stamps(work / 'bags' / 'soak', recorded_topics) if stopped.success else {}
 
     window = min(60.0, args.seconds / 2.0)
     report: dict = {'seconds': args.seconds, 'warmup_s': args.warmup, 'window_s': window,

@@ -237,6 +237,14 @@ def _stamp_s(header: object) -> float:
     return header.stamp.sec + header.stamp.nanosec * 1e-9
 
 
+def read_stamps(path: str | os.PathLike, topics: Iterable[str]) -> dict[str, np.ndarray]:
+    """Header stamps (s) of each of ``topics``' messages, in the bag's order (empty if none)."""
+    stamps: dict[str, list[float]] = {topic: [] for topic in topics}
+    for record in read_records(path, stamps):
+        stamps[record.topic].append(_stamp_s(deserialize(record.data, record.msgtype).header))
+    return {topic: np.asarray(values, dtype=float) for topic, values in stamps.items()}
+
+
 def read_trajectory(
     path: str | os.PathLike,
     pose_topic: str = '/arm/ee_pose',
