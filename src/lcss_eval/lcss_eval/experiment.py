@@ -118,15 +118,14 @@ MIN_RATE_HZ = 50.0
 #: ... as did one with a longer gap, within or at the head of the scored window (s): the
 #: graph's stale timeout. With the head of a letter missing, its time base is shifted.
 MAX_GAP_S = 0.1
-#: ... and a novice trial's haptic streams with a gap longer than this (s): its /omni/pose
-#: and, guided, the field's /omni/force. The simulated device delivers a pose per 2 ms of
-#: device time and catches up on a stall of up to 0.25 s, so a gap in its stamps means its
-#: hand fell behind real time or messages were lost: the recorded writing is stretched in
-#: time. The 81 novice recordings of three main jobs kept gaps of 2.4-3.8 ms but one, 85 ms,
-#: whose unguided 'b' was scored 61.7 % against 69.7-71.3 % in the two others. The field
-#: publishes its force at 250 Hz; a gap means the hand felt a force held that long (44 and
-#: 54 ms in 2 of about 60 guided trials of five main jobs, the others up to 8.6 ms).
-HAPTIC_MAX_GAP_S = 0.02
+#: ... and a novice trial's /omni/pose with a gap longer than this (s). The simulated device
+#: delivers a pose per 2 ms of device time and catches up on a stall of up to 0.25 s, so a gap
+#: in its stamps means its hand fell behind real time or messages were lost: the recorded
+#: writing is stretched in time. The 81 novice recordings of three main jobs kept gaps of
+#: 2.4-3.8 ms but one, 85 ms, whose unguided 'b' was scored 61.7 % against 69.7-71.3 % in the
+#: two others. (A guided trial's /omni/force keeps the stale timeout: the device holds a force
+#: until it is stale, as the real driver holds its last, and then lets the hand go unguided.)
+DEVICE_MAX_GAP_S = 0.02
 NOTES = [
     "The expert of each letter is this run's recording of the arm (/arm/ee_pose) while the "
     "shipped demo's /omni/pose and /omni/twist were replayed through workspace_mapper; "
@@ -622,14 +621,14 @@ class Experiment:
             window = (max(onset, target_t[0]), target_t[-1])
             self.save(letter, f'{role}_target', bag, '/skill/target')
             check_stream(stamps_within(bag, '/omni/force', window), window[0],
-                         f'{bag.name}: /omni/force', HAPTIC_MAX_GAP_S)
+                         f'{bag.name}: /omni/force')
             # How late the guiding skill moved (its first target off the held start) after
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
             # pen-lowering follows about 0.1 s later); None if it never moved.
             off = np.linalg.norm(target_xyz - target_xyz[0], axis=1) > HELD_TOL_M
             timing = {'skill_start_after_onset_s':
                       round(float(target_t[np.argmax(off)]) - onset, 3) if off.any() else None}
-        written = self.save(letter, role, bag, '/omni/pose', window, HAPTIC_MAX_GAP_S)
+        written = self.save(letter, role, bag, '/omni/pose', window, DEVICE_MAX_GAP_S)
         scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),
                   'learned': bool(ended['learned'])}

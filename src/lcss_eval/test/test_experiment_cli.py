@@ -240,7 +240,7 @@ def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_pat
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
     import numpy as np
 
-    from lcss_eval.experiment import HAPTIC_MAX_GAP_S, MessagesLost, check_stream
+    from lcss_eval.experiment import DEVICE_MAX_GAP_S, MessagesLost, check_stream
 
     t = np.arange(300) * 0.01 + 5.0  # 3 s of a 100 Hz stream
     check_stream(t, -np.inf, 'whole')
@@ -252,22 +252,24 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
         with pytest.raises(MessagesLost, match=limit):
             check_stream(stamps, begin, 'lost')
     device = np.arange(1500) * 0.002 + 5.0  # 3 s of the simulated device's 500 Hz poses
-    check_stream(device, 5.0, 'whole device stream', HAPTIC_MAX_GAP_S)
+    check_stream(device, 5.0, 'whole device stream', DEVICE_MAX_GAP_S)
     behind = np.delete(device, np.s_[700:742])  # its hand fell 84 ms behind real time
     check_stream(behind, 5.0, 'a 100 Hz stream could lose that')
     with pytest.raises(MessagesLost, match='gaps up to 86 ms .limits 50 Hz, 20 ms.'):
-        check_stream(behind, 5.0, 'lost', HAPTIC_MAX_GAP_S)
+        check_stream(behind, 5.0, 'lost', DEVICE_MAX_GAP_S)
 
 
 def test_the_stamps_of_a_recorded_force_stream_within_a_window(tmp_path):
     import numpy as np
 
     from haptic_teleop import bag_io
-    from lcss_eval.experiment import HAPTIC_MAX_GAP_S, MessagesLost, check_stream, stamps_within
+    from lcss_eval.experiment import MessagesLost, check_stream, stamps_within
 
     kind, types = 'geometry_msgs/msg/WrenchStamped', bag_io.TYPESTORE.types
     zero = types['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0)
-    stamps = np.delete(np.arange(750) * 0.004 + 5.0, np.s_[300:310])  # 250 Hz, a 44 ms hole
+    # the field's force at the device's 500 Hz: a 44 ms hole (the device holds the last
+    # force), then one of 120 ms (the force went stale: the hand was unguided)
+    stamps = np.delete(np.arange(1500) * 0.002 + 5.0, np.r_[600:621, 1000:1059])
     records = []
     for t_ns in np.round(stamps * 1e9).astype(int):
         stamp = types['builtin_interfaces/msg/Time'](sec=int(t_ns // 10**9),
@@ -277,12 +279,12 @@ def test_the_stamps_of_a_recorded_force_stream_within_a_window(tmp_path):
         records.append(bag_io.Record('/omni/force', kind, int(t_ns), bag_io.serialize(msg, kind)))
     bag_io.write_bag(tmp_path / 'forces', records)
     assert bag_io.read_stamps(tmp_path / 'forces', ['/omni/pose'])['/omni/pose'].size == 0
-    before = stamps_within(tmp_path / 'forces', '/omni/force', (5.0, 6.0))
-    np.testing.assert_allclose(before, stamps[stamps <= 6.0], atol=1e-9)
-    check_stream(before, 5.0, 'before the hole', HAPTIC_MAX_GAP_S)
-    held = stamps_within(tmp_path / 'forces', '/omni/force', (5.0, 7.0))
-    with pytest.raises(MessagesLost, match='/omni/force at 24. Hz with gaps up to 44 ms'):
-        check_stream(held, 5.0, 'forces: /omni/force', HAPTIC_MAX_GAP_S)
+    held = stamps_within(tmp_path / 'forces', '/omni/force', (5.0, 6.9))
+    np.testing.assert_allclose(held, stamps[stamps <= 6.9], atol=1e-9)
+    check_stream(held, 5.0, 'a held force')
+    unguided = stamps_within(tmp_path / 'forces', '/omni/force', (5.0, 7.5))
+    with pytest.raises(MessagesLost, match='/omni/force at 4.. Hz with gaps up to 120 ms'):
+        check_stream(unguided, 5.0, 'forces: /omni/force')
 
 
 def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkeypatch, capsys):
