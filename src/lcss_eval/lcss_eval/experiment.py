@@ -28,7 +28,7 @@ import shutil
 import sys
 import threading
 import time
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -147,6 +147,16 @@ Scores = TypeVar('Scores')
 
 class StageError(RuntimeError):
     """A stage of the experiment failed."""
+
+
+class SkillRun(NamedTuple):
+    """A skill streamed by skill_learner (:meth:`Experiment.run_skill`)."""
+
+    duration_s: float
+    #: Whether it ended by itself (finished or left its region), not at the time limit.
+    ended: bool
+    #: Stamp (s) of its last /skill/target (-inf if unknown: it was stopped at the limit).
+    last_target_s: float
 
 
 class TrialLost(GraphError):
@@ -337,21 +347,21 @@ class Experiment:
         return {k: result[k] for k in SCORE_KEYS}
 
     def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
-             window: tuple[float, float] = (-np.inf, np.inf), max_gap: float = MAX_GAP_S
-             ) -> Path:
+             window: tuple[float, float] = (-np.inf, np.inf), max_gap: float = MAX_GAP_S,
+             sent_until: float = -np.inf) -> Path:
         """Trajectory of a bag to trajectories/<l>_<role>.npz, its rests kept.
 
         Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. Only the
         samples stamped within ``window`` (first, last; s) are kept. The score drops the
         resting head and tail, once: the rest rule applied to a trimmed trajectory again
         would take a slow end for rest (the smoothing sees a new edge). A recording that lost
-        messages (:func:`check_stream`, gaps up to ``max_gap`` s) raises
-        :class:`MessagesLost`: a trial is repeated, a stage (the expert's replay) fails.
+        messages (:func:`check_stream`, gaps up to ``max_gap`` s, also before ``sent_until``)
+        raises :class:`MessagesLost`: a trial is repeated, a stage (the expert's replay) fails.
         """
         t, xyz = load_trajectory(bag, topic)
         inside = (t >= window[0]) & (t <= window[1])
         t, xyz = t[inside], xyz[inside]
-        check_stream(t, window[0], f'{bag.name}: {topic}', max_gap)
+        check_stream(t, window[0], f'{bag.name}: {topic}', max_gap, sent_until)
         if topic.startswith('/omni/'):
             xyz = _workspace_map().to_robot(xyz)
         path = self.out / 'trajectories' / f'{letter}_{role}.npz'
@@ -369,8 +379,8 @@ class Experiment:
                                                 'use_time': use_time})
         self.graph.trigger('/skill_learner/load')
 
-    def run_skill(self, limit_s: float) -> tuple[float, bool]:
-        """Start the loaded skill, wait for its end; return (duration, ended by itself).
+    def run_skill(self, limit_s: float) -> SkillRun:
+        """Start the loaded skill and wait for its end.
 
         Raises :class:`SkillLost` when the learner stopped in error (a stale arm status, a stalled
         stream).
@@ -393,7 +403,7 @@ class Experiment:
         self.graph.trigger('/skill_learner/stop')
         if state.get('state') == 'error':
             raise SkillLost(f'skill_learner stopped with an error: {state.get("reason")}')
-        return duration, ended
+        return SkillRun(duration, ended, float(state.get('last_target_s', -np.inf)))
 
     def retrying(self, what: str, trial: Callable[[], Scores],
                  recover: Callable[[], str] | None = None) -> Scores:
@@ -547,9 +557,11 @@ class Experiment:
         """
         self.reset_arm(start)
         bag = self.record(f'{letter}_{role}')
-        duration, ended = self.run_skill(limit)
+        run = self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
-        return self.save(letter, role, bag), duration, ended
+        check_stream(read_stamps(bag, ['/skill/target'])['/skill/target'], -np.inf,
+                     f'{bag.name}: /skill/target', sent_until=run.last_target_s)
+        return self.save(letter, role, bag), run.duration_s, run.ended
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
         """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""
@@ -585,6 +597,7 @@ class Experiment:
         hand = self.graph.trigger('/omni_device/start')
         # The hand's writing starts after its reach and rest, on the device's clock.
         onset = float(hand['started_at']) + float(hand['writing_onset'])
+        run = None
         if learner is None:
             self.topics.wait_state('/omni/state', seq, {'done'}, float(hand['duration']) + 10.0)
         else:
@@ -601,7 +614,7 @@ class Experiment:
                 raise GuidanceLate(f'the guiding skill would hold the start {-wait:.2f} s into '
                                    'the lead-in, while the hand writes')
             time.sleep(max(0.0, wait))
-            self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
+            run = self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
         ended = self.graph.trigger('/omni_device/stop')
         self.graph.trigger('/bag_recorder/stop')
@@ -616,10 +629,12 @@ class Experiment:
         # The novice writes from its onset (its reach to the letter's start is not writing);
         # a guided trial is the time the guidance ran.
         window, timing = (onset, np.inf), {}
-        if learner is not None:
+        if run is not None:
+            # The recording must hold the guidance to its end: its window ends there.
+            self.save(letter, f'{role}_target', bag, '/skill/target',
+                      sent_until=run.last_target_s)
             target_t, target_xyz = load_trajectory(bag, '/skill/target')
             window = (max(onset, target_t[0]), target_t[-1])
-            self.save(letter, f'{role}_target', bag, '/skill/target')
             check_stream(stamps_within(bag, '/omni/force', window), window[0],
                          f'{bag.name}: /omni/force')
             # How late the guiding skill moved (its first target off the held start) after
@@ -838,17 +853,19 @@ def stamps_within(bag: Path, topic: str, window: tuple[float, float]) -> np.ndar
     return t[(t >= window[0]) & (t <= window[1])]
 
 
-def check_stream(t: np.ndarray, begin: float, what: str, max_gap: float = MAX_GAP_S) -> None:
+def check_stream(t: np.ndarray, begin: float, what: str, max_gap: float = MAX_GAP_S,
+                 sent_until: float = -np.inf) -> None:
     """Raise :class:`MessagesLost` if a recorded stream lost messages.
 
     ``t``: its stamps (s) kept from ``begin`` on (-inf: all). Lost: a mean rate below
-    :data:`MIN_RATE_HZ`, or a gap longer than ``max_gap`` s between samples or after
-    ``begin``.
+    :data:`MIN_RATE_HZ`, or a gap longer than ``max_gap`` s between samples, after ``begin``
+    or before ``sent_until`` (the stamp of the last message sent; -inf: unknown).
     """
     if len(t) < 2:
         raise MessagesLost(f'{what}: {len(t)} samples')
     rate = (len(t) - 1) / max(t[-1] - t[0], 1e-9)
-    gap = max(float(np.max(np.diff(t))), t[0] - begin if np.isfinite(begin) else 0.0)
+    gap = max(float(np.max(np.diff(t))), t[0] - begin if np.isfinite(begin) else 0.0,
+              sent_until - t[-1] if np.isfinite(sent_until) else 0.0)
     if rate < MIN_RATE_HZ or gap > max_gap:
         raise MessagesLost(f'{what} at {rate:.0f} Hz with gaps up to {1e3 * gap:.0f} ms (limits '
                            f'{MIN_RATE_HZ:.0f} Hz, {1e3 * max_gap:.0f} ms): messages were '

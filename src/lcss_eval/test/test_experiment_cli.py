@@ -251,6 +251,11 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
                                  (t[:1], -np.inf, '1 samples')):
         with pytest.raises(MessagesLost, match=limit):
             check_stream(stamps, begin, 'lost')
+    # the recording must reach the stream's last message sent (its tail lost: a stalled
+    # recorder, while the skill streamed on)
+    check_stream(t, -np.inf, 'whole to its last message', sent_until=t[-1])
+    with pytest.raises(MessagesLost, match='gaps up to 780 ms'):
+        check_stream(t[:-78], -np.inf, 'its tail lost', sent_until=t[-1])
     device = np.arange(1500) * 0.002 + 5.0  # 3 s of the simulated device's 500 Hz poses
     check_stream(device, 5.0, 'whole device stream', DEVICE_MAX_GAP_S)
     behind = np.delete(device, np.s_[700:742])  # its hand fell 84 ms behind real time

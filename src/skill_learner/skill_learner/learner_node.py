@@ -8,7 +8,8 @@ loads the stored model of ``skill``; ``~/start`` streams the skill from the live
 ``lead_in`` seconds (zero commands, the arm's pose as the target: a guided hand is led to the
 letter's start before the letter moves), and then holds its end for ``lead_out`` seconds (a
 guided hand that lags is led to the letter's end); ``~/stop`` stops it.
-/skill/state (latched JSON) says idle | training | running | finished | error and why.
+/skill/state (latched JSON) says idle | training | running | finished | error and why (at a
+stream's end also ``last_target_s``, the stamp of its last /skill/target).
 
 Each command answers one arm status (pose and twist of one stamp), as a controller that runs
 in step with its hardware: the arm applies it at its next tick whatever the two clocks'
@@ -327,7 +328,9 @@ class SkillLearnerNode(Node):
             self.watchdog = None
         stamp = self.get_clock().now().to_msg()
         self.cmd_pub.publish(twist_msg(stamp, FRAME, np.zeros(3)))
-        self._publish_state(state, reason)
+        # A recording can check that it holds the stream's end (its tail was not lost).
+        last = {'last_target_s': self._sent[-1][0]} if self._sent else {}
+        self._publish_state(state, reason, **last)
 
     def _on_stop(self, request: Trigger.Request, response: Trigger.Response):
         if self.state != 'running':

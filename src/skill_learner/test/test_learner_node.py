@@ -132,6 +132,11 @@ def test_train_bad_inputs_then_good_bag_then_stream(ros_graph, tmp_path):
     seen = len(states)
     assert start_skill(ros_graph)['lead_in_s'] == 0.0
     wait_skill_end(ros_graph, states, seen)
+    # the end state says when the last target was sent: a recording checks it holds it
+    ros_graph.wait_until(lambda: len(targets) and max(map(stamp_s, targets)) >= json.loads(
+        states[-1].data)['last_target_s'] - 1e-6, 5, 'the last /skill/target')
+    assert max(map(stamp_s, targets)) == pytest.approx(
+        json.loads(states[-1].data)['last_target_s'], abs=1e-6)
     duration = summary['duration_s']
     assert len(cmds) > 0.6 * duration * ARM_RATE and len(targets) > 0.6 * duration * ARM_RATE
     assert all(c.header.frame_id == 'arm_base' for c in cmds)
