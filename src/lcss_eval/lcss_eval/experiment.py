@@ -616,6 +616,7 @@ class Experiment:
             time.sleep(max(0.0, wait))
             run = self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
+        stopping = time.time()  # the device's poses are recorded until then
         ended = self.graph.trigger('/omni_device/stop')
         self.graph.trigger('/bag_recorder/stop')
         if fresh:
@@ -643,7 +644,8 @@ class Experiment:
             off = np.linalg.norm(target_xyz - target_xyz[0], axis=1) > HELD_TOL_M
             timing = {'skill_start_after_onset_s':
                       round(float(target_t[np.argmax(off)]) - onset, 3) if off.any() else None}
-        written = self.save(letter, role, bag, '/omni/pose', window, DEVICE_MAX_GAP_S)
+        written = self.save(letter, role, bag, '/omni/pose', window, DEVICE_MAX_GAP_S,
+                            sent_until=min(window[1], stopping))
         scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),
                   'learned': bool(ended['learned'])}
