@@ -565,6 +565,8 @@ class Experiment:
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
         """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""
+        from std_srvs.srv import Trigger
+
         self.graph.start('omni_device_node', dict(NOVICE_DEVICE, glyph=letter,
                                                   learning_rate=learning_rate),
                          self.haptic_priority)
@@ -572,6 +574,10 @@ class Experiment:
         # the new device before its hand moves, or the bag misses the head of the letter.
         # Waiting until this process hears it makes that likely; novice_trial checks the bag.
         self.topics.wait_device_poses(10, 30.0)
+        # Settle the new device's ~/stop client now, not when a trial ends: a learning novice
+        # learns from what it feels until ~/stop, and the first call after a server starts
+        # waits CLIENT_SETTLE_S (every first trial of a session felt 0.3 s more of its end).
+        self.graph.client(Trigger, '/omni_device/stop')
 
     def novice_trial(self, letter: str, role: str, expert: Path, learner: str | None,
                      start: np.ndarray, limit: float, fresh: bool = True) -> dict:
