@@ -113,8 +113,12 @@ RECORD_SEGMENT_S = 60.0
 #: on a host that slowed 1.5-2 times up to half the guided trials were, and a fresh-clone CI
 #: run lost all 5 attempts of one.
 SKILL_ATTEMPTS = 8
-#: A recorded 100 Hz stream below this mean rate lost messages: the stage fails.
-MIN_RATE_HZ = 50.0
+#: A recorded 100 Hz stream below this mean rate lost messages (over a tenth of them): the
+#: trial is repeated, a stage fails. Of 216 robot and guided trials accepted in eight main jobs
+#: on a stalling host one streamed its skill at 81.6 Hz (17 gaps of 20-53 ms, the skill's time
+#: jumping on at each): its guided 'b' wrote 83.1 %, the other trials of the session 97.5-97.8 %;
+#: the others streamed at 95.0 Hz and more, 99.3 Hz and more but four.
+MIN_RATE_HZ = 90.0
 #: ... as did one with a longer gap, within or at the head of the scored window (s): the
 #: graph's stale timeout. With the head of a letter missing, its time base is shifted.
 MAX_GAP_S = 0.1

@@ -245,7 +245,10 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
     t = np.arange(300) * 0.01 + 5.0  # 3 s of a 100 Hz stream
     check_stream(t, -np.inf, 'whole')
     check_stream(t, 4.95, 'whole, its window began 50 ms before its first sample')
+    check_stream(np.delete(t, np.arange(10, 300, 20)), -np.inf, 'a twentieth lost: 95 Hz')
     for stamps, begin, limit in ((t[::3], -np.inf, '33 Hz'),
+                                 # a sixth lost in gaps of 20 ms, each within the stale timeout
+                                 (np.delete(t, np.arange(10, 300, 6)), -np.inf, '84 Hz'),
                                  (np.delete(t, np.s_[100:112]), -np.inf, 'gaps up to 130 ms'),
                                  (t[20:], 5.0, 'gaps up to 200 ms'),  # its head lost
                                  (t[:1], -np.inf, '1 samples')):
@@ -260,7 +263,7 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
     check_stream(device, 5.0, 'whole device stream', DEVICE_MAX_GAP_S)
     behind = np.delete(device, np.s_[700:742])  # its hand fell 84 ms behind real time
     check_stream(behind, 5.0, 'a 100 Hz stream could lose that')
-    with pytest.raises(MessagesLost, match='gaps up to 86 ms .limits 50 Hz, 20 ms.'):
+    with pytest.raises(MessagesLost, match='gaps up to 86 ms .limits 90 Hz, 20 ms.'):
         check_stream(behind, 5.0, 'lost', DEVICE_MAX_GAP_S)
 
 
