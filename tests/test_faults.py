@@ -352,8 +352,8 @@ def test_learner_stalled_mid_skill_ends_its_stream_in_error(ros_graph, skill_sto
     learner = next(p for p in ros_graph.processes if p.name == 'learner')
     running = len(subs['state'])
     stale = learner_params(skill_store)['stale_timeout']
+    paused = time.time()
     learner.pause(2 * stale)  # the arm halts on the stale commands meanwhile
-    resumed = time.time()
     ros_graph.wait_until(lambda: len(subs['state']) > running, 5.0,
                          '/skill/state after the learner resumed')
     state = states(subs['state'])[running]
@@ -361,7 +361,9 @@ def test_learner_stalled_mid_skill_ends_its_stream_in_error(ros_graph, skill_sto
     assert state['state'] == 'error', state
     assert 'stream stalled' in state['reason'] or 'arm status lost' in state['reason'], state
     time.sleep(0.3)
-    moving = [c for c in subs['cmd'] if stamp_s(c) > resumed and norm3(c.twist.linear) > 0.0]
+    # (a tick may be under way as it stops: 20 ms are two ticks)
+    moving = [c for c in subs['cmd']
+              if stamp_s(c) > paused + 0.02 and norm3(c.twist.linear) > 0.0]
     assert not moving, f'{len(moving)} commands moved the arm after the stall'
     assert norm3(max(subs['cmd'], key=stamp_s).twist.linear) == 0.0
 

@@ -157,7 +157,7 @@ class SkillRun(NamedTuple):
     """A skill streamed by skill_learner (:meth:`Experiment.run_skill`)."""
 
     duration_s: float
-    #: Whether it ended by itself (finished or left its region), not at the time limit.
+    #: Whether it ended (finished, left its region, or stopped), not at the time limit.
     ended: bool
     #: Stamp (s) of its last /skill/target (-inf if unknown: it was stopped at the limit).
     last_target_s: float
@@ -563,9 +563,9 @@ class Experiment:
         bag = self.record(f'{letter}_{role}')
         run = self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
-        check_stream(read_stamps(bag, ['/skill/target'])['/skill/target'], -np.inf,
-                     f'{bag.name}: /skill/target', sent_until=run.last_target_s)
-        return self.save(letter, role, bag), run.duration_s, run.ended
+        # the arm's writing is recorded until the skill's last command at least
+        return (self.save(letter, role, bag, sent_until=run.last_target_s), run.duration_s,
+                run.ended)
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
         """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""
@@ -641,13 +641,17 @@ class Experiment:
         # a guided trial is the time the guidance ran.
         window, timing = (onset, np.inf), {}
         if run is not None:
-            # The recording must hold the guidance to its end: its window ends there.
+            # The recording must hold the guidance from its lead-in, which began before the
+            # onset (GuidanceLate), to its end: the window ends there.
             self.save(letter, f'{role}_target', bag, '/skill/target',
                       sent_until=run.last_target_s)
             target_t, target_xyz = load_trajectory(bag, '/skill/target')
-            window = (max(onset, target_t[0]), target_t[-1])
+            if target_t[0] > onset:
+                raise MessagesLost(f'{bag.name}: /skill/target begins {target_t[0] - onset:.2f} '
+                                   's after the writing onset: the recording lost its head')
+            window = (onset, target_t[-1])
             check_stream(stamps_within(bag, '/omni/force', window), window[0],
-                         f'{bag.name}: /omni/force')
+                         f'{bag.name}: /omni/force', sent_until=window[1])
             # How late the guiding skill moved (its first target off the held start) after
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
             # pen-lowering follows about 0.1 s later); None if it never moved.
@@ -861,7 +865,7 @@ def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_p
 
 def stamps_within(bag: Path, topic: str, window: tuple[float, float]) -> np.ndarray:
     """Header stamps (s) of ``topic``'s messages in ``bag`` within ``window`` (first, last)."""
-    t = read_stamps(bag, [topic])[topic]
+    t = np.sort(read_stamps(bag, [topic])[topic])
     return t[(t >= window[0]) & (t <= window[1])]
 
 

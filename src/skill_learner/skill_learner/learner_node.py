@@ -347,7 +347,7 @@ class SkillLearnerNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        silent = now.nanoseconds * 1e-9 - self._sent[-1][0] if self._sent else 0.0
+        silent = now.nanoseconds * 1e-9 - (self._sent[-1][0] if self._sent else self.t_start)
         if silent > self.stale_s:
             # The arm halted on the stale commands, and the skill's time went on: going on
             # would jump along the letter (or past its end), not write it.
