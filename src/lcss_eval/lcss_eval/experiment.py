@@ -536,36 +536,32 @@ class Experiment:
                 with p(f'{tag}: the arm writes'):
                     role = f'robot_{learner}' + ('' if use_time else '_notime')
                     self.load_skill(letter, learner, use_time)
-                    written, duration, ended = self.retrying(
+                    written, run = self.retrying(
                         f'{tag} writing', lambda r=role: self.robot_trial(letter, r, start,
                                                                           limit))
                     scores = self.evaluate(expert, written)
                     p.say(f'{tag}: LCSS {100 * scores["lcss_5"]:.1f} % (5 %), '
                           f'{100 * scores["lcss_2_5"]:.1f} % (2.5 %), end point '
-                          f'{1e3 * scores["endpoint_error_m"]:.2f} mm, {duration:.1f} s')
+                          f'{1e3 * scores["endpoint_error_m"]:.2f} mm, {run.duration_s:.1f} s')
                 if use_time:
-                    result.update(scores, duration_s=duration,
+                    result.update(scores, duration_s=run.duration_s,
                                   train_s=summary['training_time_s'],
                                   model_bytes=summary['model_bytes'],
                                   training=summary)
                 else:
-                    result['no_time'] = dict(scores, duration_s=duration, stopped=ended)
+                    result['no_time'] = dict(scores, duration_s=run.duration_s, stopped=run.ended)
             entry['learners'][learner] = result
         self.run_novice(letter, expert, start, limit)
 
     def robot_trial(self, letter: str, role: str, start: np.ndarray, limit: float
-                    ) -> tuple[Path, float, bool]:
-        """Let the arm write with the loaded skill from ``start``.
-
-        Returns the saved trajectory, the skill's duration and whether it ended by itself.
-        """
+                    ) -> tuple[Path, SkillRun]:
+        """Let the arm write with the loaded skill from ``start``: its trajectory, its run."""
         self.reset_arm(start)
         bag = self.record(f'{letter}_{role}')
         run = self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         # the arm's writing is recorded until the skill's last command at least
-        return (self.save(letter, role, bag, sent_until=run.last_target_s), run.duration_s,
-                run.ended)
+        return self.save(letter, role, bag, sent_until=run.last_target_s), run
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
         """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""

@@ -347,7 +347,8 @@ class SkillLearnerNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        silent = now.nanoseconds * 1e-9 - (self._sent[-1][0] if self._sent else self.t_start)
+        now_s = now.nanoseconds * 1e-9
+        silent = now_s - (self._sent[-1][0] if self._sent else self.t_start)
         if silent > self.stale_s:
             # The arm halted on the stale commands, and the skill's time went on: going on
             # would jump along the letter (or past its end), not write it.
@@ -356,7 +357,7 @@ class SkillLearnerNode(Node):
             return
         # The skill's time: negative during the lead-in, which holds the start; past the
         # motion's end during the lead-out, which holds the end.
-        t = now.nanoseconds * 1e-9 - self.t_start - self._lead_in
+        t = now_s - self.t_start - self._lead_in
         if self._motion_end is None and self.policy.finished(t):
             self._motion_end = t
         if self._motion_end is not None and t - self._motion_end >= self._lead_out:
@@ -378,7 +379,7 @@ class SkillLearnerNode(Node):
         else:
             vel = self.policy.step(pos, self._sent[-1][1] if self._sent else np.zeros(3), t)
         stamp = now.to_msg()
-        self._sent.append((now.nanoseconds * 1e-9, vel))
+        self._sent.append((now_s, vel))
         self.cmd_pub.publish(twist_msg(stamp, FRAME, vel))
         self.target_pub.publish(pose_msg(stamp, FRAME, self.policy.target(pos, vel)))
 
