@@ -32,6 +32,9 @@ from scipy.ndimage import gaussian_filter1d
 SPAN_SMOOTH_S = 0.06
 #: Minimum number of moving samples for a usable demo (0.1 s at 100 Hz).
 MIN_SAMPLES = 10
+#: Rest (s) after which the hand has ended its motion: a twitch that follows so long a rest
+#: and stays within ``rest_radius`` of where the hand rested is tremor, not the letter.
+TAIL_REST_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -158,7 +161,8 @@ def prepare_demo(
     found on positions smoothed with at least :data:`SPAN_SMOOTH_S`: rest is where their
     speed is below ``rest_speed``; with ``rest_radius`` > 0 the hesitation
     before the stroke (samples within that distance of the first position, the hand
-    trembling in place) is trimmed too, so the learned skill starts moving at once. The tail
+    trembling in place) is trimmed too, so the learned skill starts moving at once, and so is
+    a twitch of the resting hand after the motion (:func:`end_of_motion`). The settling tail
     is kept, so the end point is where the hand came to rest. With ``unsmoothed`` the span
     is found on the smoothed positions but the raw (resampled) positions are returned: the
     expert's reference for scoring a rollout, timed like the learned skill.
@@ -192,6 +196,7 @@ def prepare_demo(
         raise ValueError('demo never moves (no speed above the rest threshold)')
     first, stop = moving[0], moving[-1] + 2
     if rest_radius > 0.0:
+        stop = end_of_motion(span, moving, rest_radius, round(TAIL_REST_S * rate_hz))
         away = np.flatnonzero(
             np.linalg.norm(span[first:stop] - span[first], axis=1) > rest_radius)
         if away.size:
@@ -199,6 +204,26 @@ def prepare_demo(
     if stop - first < MIN_SAMPLES:
         raise ValueError(f'demo has {stop - first} moving samples; need at least {MIN_SAMPLES}')
     return (raw if unsmoothed else p)[first:stop]
+
+
+def end_of_motion(span: np.ndarray, moving: np.ndarray, rest_radius: float,
+                  min_rest: int) -> int:
+    """Index past a demo's last motion, leaving out the twitches of the hand come to rest.
+
+    ``moving`` holds the (sorted) indices ``i`` where the hand moved from ``span[i]`` to
+    ``span[i + 1]``. From the end, a run of them that follows at least ``min_rest`` still
+    samples and never takes the hand more than ``rest_radius`` from where it rested is
+    dropped; the motion ends after the last run kept, including the sample it moved to.
+    """
+    runs = np.split(moving, np.flatnonzero(np.diff(moving) > 1) + 1)
+    while len(runs) > 1:
+        start, end = runs[-1][0], runs[-1][-1] + 2
+        rested = start - runs[-2][-1] - 1
+        reach = np.max(np.linalg.norm(span[start:end] - span[start], axis=1))
+        if rested < min_rest or reach > rest_radius:
+            break
+        runs.pop()
+    return int(runs[-1][-1] + 2)
 
 
 def dtw_path(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -11,6 +11,7 @@ from skill_learner.dataset import (
     MinMaxScaler,
     aligned_time,
     build_dataset,
+    end_of_motion,
     prepare_demo,
 )
 
@@ -79,6 +80,33 @@ def test_rest_radius_trims_the_hesitation_before_the_stroke():
     raw = prepare_demo(demo, 100.0, 0.002, 0.05, 0.001, unsmoothed=True)
     smooth = prepare_demo(demo, 100.0, 0.002, 0.05, 0.001)
     assert raw.shape == smooth.shape and not np.allclose(raw, smooth)
+
+
+def test_a_twitch_of_the_resting_hand_after_the_stroke_is_not_motion():
+    t = np.arange(300) * 0.01
+    x = 0.3 + np.clip(t - 0.5, 0.0, 1.0) * 0.04  # the stroke ends at 1.5 s
+    twitch = 4e-4 * np.clip((t - 2.0) / 0.06, 0.0, 1.0)  # 0.4 mm at 2.0 s, as in the bags
+    demo = Raw(t, np.column_stack([x + twitch, np.zeros_like(t), np.full_like(t, 0.001)]))
+    kept = prepare_demo(demo, 100.0, 0.002)
+    trimmed = prepare_demo(demo, 100.0, 0.002, 0.0, 0.001)
+    assert len(kept) > 150  # the speed rule alone takes the twitch, 0.5 s after, for motion
+    assert len(trimmed) <= 115  # 1 s of motion and its settling
+    assert np.allclose(trimmed[-1], [0.34, 0.0, 0.001], atol=2e-5)  # where the hand rested
+    moved = Raw(t, demo.pos + np.column_stack([4 * twitch, 0 * t, 0 * t]))  # a 2 mm stroke
+    assert len(prepare_demo(moved, 100.0, 0.002, 0.0, 0.001)) > 150
+
+
+def test_end_of_motion_keeps_the_settling_and_a_stroke_after_rest():
+    span = np.zeros((40, 3))
+    span[:10, 0] = np.linspace(0.0, 0.01, 10)  # the stroke: moving 0-8
+    span[10:, 0] = 0.01
+    span[11, 0] = span[12:, 0] = 0.0103  # settling at once: 10-11, 0.3 mm
+    span[25:, 0] = 0.0108  # a 0.5 mm twitch after 13 still samples: 24
+    moving = np.flatnonzero(np.linalg.norm(np.diff(span, axis=0), axis=1) > 1e-5)
+    assert list(moving) == [*range(9), 10, 24]
+    assert end_of_motion(span, moving, 1e-3, 10) == 12  # settling kept, twitch dropped
+    assert end_of_motion(span, moving, 1e-3, 14) == 26  # too short a rest: kept
+    assert end_of_motion(span, moving, 4e-4, 10) == 26  # reaches beyond the radius: kept
 
 
 def test_scaler_weights_stretch_a_column():
