@@ -201,7 +201,8 @@ class OmniDeviceNode(Node):
         self._set_state('idle')
         response.success = True
         response.message = json.dumps({'stopped': was, 'learned': learned,
-                                       'felt_s': round(felt, 3)})
+                                       'felt_s': round(felt, 3),
+                                       'stopped_at': self.get_clock().now().nanoseconds * 1e-9})
         return response
 
     def _on_forget(self, request, response):

@@ -70,7 +70,11 @@ def test_device_writes_a_glyph_at_100_hz(ros_graph) -> None:
     assert np.ptp(xs[:, 1]) > 0.035 and np.ptp(xs[:, 0]) > 0.02  # stem and baseline of 'L'
     assert any(p.data for p in pens) and not pens[0].data
     stop = ros_graph.call('/omni_device/stop', Trigger)
-    assert stop.success and json.loads(stop.message)['stopped'] == 'done'
+    stopped = json.loads(stop.message)
+    assert stop.success and stopped['stopped'] == 'done'
+    # stamped on the poses' clock: a pose was published within a tick of the stop
+    assert stopped['stopped_at'] > started['started_at'] + duration
+    assert any(0.0 <= stopped['stopped_at'] - stamp_s(m) < 0.02 for m in poses)
 
 
 @pytest.mark.ros

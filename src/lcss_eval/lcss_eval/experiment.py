@@ -350,26 +350,18 @@ class Experiment:
         result = self.graph.trigger('/lcss_evaluator/evaluate')
         return {k: result[k] for k in SCORE_KEYS}
 
-    def save(self, letter: str, role: str, bag: Path, topic: str = '/arm/ee_pose',
-             window: tuple[float, float] = (-np.inf, np.inf), max_gap: float = MAX_GAP_S,
-             sent_until: float = -np.inf) -> Path:
-        """Trajectory of a bag to trajectories/<l>_<role>.npz, its rests kept.
+    def save(self, letter: str, role: str, recorded: Recorded) -> Path:
+        """Write a recording's samples to trajectories/<l>_<role>.npz, its rests kept.
 
-        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. Only the
-        samples stamped within ``window`` (first, last; s) are kept. The score drops the
-        resting head and tail, once: the rest rule applied to a trimmed trajectory again
-        would take a slow end for rest (the smoothing sees a new edge). A recording that lost
-        messages (:func:`check_stream`, gaps up to ``max_gap`` s, also before ``sent_until``)
-        raises :class:`MessagesLost`: a trial is repeated, a stage (the expert's replay) fails.
+        Device poses (/omni/pose) are mapped into the arm frame; time starts at 0. The score
+        drops the resting head and tail, once: the rest rule applied to a trimmed trajectory
+        again would take a slow end for rest (the smoothing sees a new edge).
         """
-        t, xyz = load_trajectory(bag, topic)
-        inside = (t >= window[0]) & (t <= window[1])
-        t, xyz = t[inside], xyz[inside]
-        check_stream(t, window[0], f'{bag.name}: {topic}', max_gap, sent_until)
-        if topic.startswith('/omni/'):
+        xyz = recorded.xyz
+        if recorded.topic.startswith('/omni/'):
             xyz = _workspace_map().to_robot(xyz)
         path = self.out / 'trajectories' / f'{letter}_{role}.npz'
-        save_npz(path, t - t[0], xyz)
+        save_npz(path, recorded.t - recorded.t[0], xyz)
         return path
 
     def reset_arm(self, start: np.ndarray) -> None:
@@ -519,7 +511,7 @@ class Experiment:
         p = self.progress
         with p(f"'{letter}': replay the expert demos through mapper and arm"):
             demos = self.replay_expert(letter)
-            expert = self.save(letter, 'expert', demos[0])
+            expert = self.save(letter, 'expert', kept(read_recorded(demos[0])))
             t, xyz = load_as_scored(expert)
             t = t - t[0]
             entry = self.report['letters'][letter] = {
@@ -561,7 +553,8 @@ class Experiment:
         run = self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         # the arm's writing is recorded until the skill's last command at least
-        return self.save(letter, role, bag, sent_until=run.last_target_s), run
+        arm = kept(read_recorded(bag), sent_until=run.last_target_s)
+        return self.save(letter, role, arm), run
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
         """Start omni_device with the novice hand writing ``letter``; wait until it is heard."""
@@ -622,40 +615,41 @@ class Experiment:
             time.sleep(max(0.0, wait))
             run = self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
-        stopping = time.time()  # the device's poses are recorded until then
         ended = self.graph.trigger('/omni_device/stop')
         self.graph.trigger('/bag_recorder/stop')
         if fresh:
             self.graph.stop('omni_device_node')
-        heard = float(load_trajectory(bag, '/omni/pose')[0][0])
-        if heard > onset:
+        poses = read_recorded(bag, '/omni/pose')
+        if poses.t[0] > onset:
             # Discovery of the new device can take seconds on a loaded machine; the experiment
             # heard the device, the recorder (another process) had not yet.
-            raise RecordingLate(f'the recorder heard the device {heard - onset:.2f} s after '
-                                'the writing onset')
+            raise RecordingLate(f'the recorder heard the device {poses.t[0] - onset:.2f} s '
+                                'after the writing onset')
         # The novice writes from its onset (its reach to the letter's start is not writing);
-        # a guided trial is the time the guidance ran.
-        window, timing = (onset, np.inf), {}
+        # a guided trial is the time the guidance ran. Nothing is saved before every check.
+        window, timing, target = (onset, np.inf), {}, None
         if run is not None:
             # The recording must hold the guidance from its lead-in, which began before the
             # onset (GuidanceLate), to its end: the window ends there.
-            self.save(letter, f'{role}_target', bag, '/skill/target',
-                      sent_until=run.last_target_s)
-            target_t, target_xyz = load_trajectory(bag, '/skill/target')
-            if target_t[0] > onset:
-                raise MessagesLost(f'{bag.name}: /skill/target begins {target_t[0] - onset:.2f} '
+            target = kept(read_recorded(bag, '/skill/target'), sent_until=run.last_target_s)
+            if target.t[0] > onset:
+                raise MessagesLost(f'{bag.name}: /skill/target begins {target.t[0] - onset:.2f} '
                                    's after the writing onset: the recording lost its head')
-            window = (onset, target_t[-1])
+            window = (onset, target.t[-1])
             check_stream(stamps_within(bag, '/omni/force', window), window[0],
                          f'{bag.name}: /omni/force', sent_until=window[1])
             # How late the guiding skill moved (its first target off the held start) after
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
             # pen-lowering follows about 0.1 s later); None if it never moved.
-            off = np.linalg.norm(target_xyz - target_xyz[0], axis=1) > HELD_TOL_M
+            off = np.linalg.norm(target.xyz - target.xyz[0], axis=1) > HELD_TOL_M
             timing = {'skill_start_after_onset_s':
-                      round(float(target_t[np.argmax(off)]) - onset, 3) if off.any() else None}
-        written = self.save(letter, role, bag, '/omni/pose', window, DEVICE_MAX_GAP_S,
-                            sent_until=min(window[1], stopping))
+                      round(float(target.t[np.argmax(off)]) - onset, 3) if off.any() else None}
+        # the device's poses are recorded until it stopped (on its clock)
+        poses = kept(poses, window, DEVICE_MAX_GAP_S,
+                     sent_until=min(window[1], float(ended['stopped_at'])))
+        if target is not None:
+            self.save(letter, f'{role}_target', target)
+        written = self.save(letter, role, poses)
         scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),
                   'learned': bool(ended['learned'])}
@@ -859,10 +853,44 @@ def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_p
                                    in loop_priorities(requested).items()) + '.')
 
 
+class Recorded(NamedTuple):
+    """A pose topic's samples as recorded in a trial's bag: stamps (s) and positions (m)."""
+
+    t: np.ndarray
+    xyz: np.ndarray
+    bag: Path
+    topic: str
+
+
+def read_recorded(bag: Path, topic: str = '/arm/ee_pose') -> Recorded:
+    """Read the samples of the pose ``topic`` in ``bag``."""
+    return Recorded(*load_trajectory(bag, topic), bag, topic)
+
+
+def kept(recorded: Recorded, window: tuple[float, float] = (-np.inf, np.inf),
+         max_gap: float = MAX_GAP_S, sent_until: float = -np.inf) -> Recorded:
+    """Keep the samples of ``recorded`` stamped within ``window`` (first, last; s).
+
+    A recording that lost messages (:func:`check_stream`, gaps up to ``max_gap`` s, also
+    before ``sent_until``) raises :class:`MessagesLost`: a trial is repeated, a stage (the
+    expert's replay) fails.
+    """
+    inside = within(recorded.t, window)
+    checked = recorded._replace(t=recorded.t[inside], xyz=recorded.xyz[inside])
+    check_stream(checked.t, window[0], f'{recorded.bag.name}: {recorded.topic}', max_gap,
+                 sent_until)
+    return checked
+
+
+def within(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    """Which of the stamps ``t`` lie within ``window`` (first, last; s)."""
+    return (t >= window[0]) & (t <= window[1])
+
+
 def stamps_within(bag: Path, topic: str, window: tuple[float, float]) -> np.ndarray:
     """Header stamps (s) of ``topic``'s messages in ``bag`` within ``window`` (first, last)."""
     t = np.sort(read_stamps(bag, [topic])[topic])
-    return t[(t >= window[0]) & (t <= window[1])]
+    return t[within(t, window)]
 
 
 def check_stream(t: np.ndarray, begin: float, what: str, max_gap: float = MAX_GAP_S,

@@ -11,8 +11,10 @@ from lcss_eval.experiment import (
     Experiment,
     guidance_params,
     haptic_loop_priority,
+    kept,
     loop_priorities,
     parse_args,
+    read_recorded,
     timing_params,
 )
 
@@ -224,17 +226,17 @@ def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_pat
     recorded = tmp_path / 'recorded.npz'
     save_npz(recorded, t + 100.0, xyz)
     run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path / 'out')]))
-    with np.load(run.save('3', 'robot_svr', recorded, window=(100.2, 101.65)),
-                 allow_pickle=False) as saved:
-        kept = (saved['t'], saved['xyz'])
+    path = run.save('3', 'robot_svr', kept(read_recorded(recorded), (100.2, 101.65)))
+    with np.load(path, allow_pickle=False) as saved:
+        written = (saved['t'], saved['xyz'])
     inside = (t >= 0.2 - 1e-9) & (t <= 1.65 + 1e-9)
-    assert len(kept[0]) == inside.sum() and kept[0][0] == 0.0
-    np.testing.assert_allclose(kept[1], xyz[inside])
+    assert len(written[0]) == inside.sum() and written[0][0] == 0.0
+    np.testing.assert_allclose(written[1], xyz[inside])
     # Trimmed again, a trimmed trajectory loses its slow end (the smoothing meets a new edge),
     # so a file saved trimmed, as before, scored lower than its recording.
-    once = trim_rest(*kept)
+    once = trim_rest(*written)
     assert once[0][-1] > trim_rest(*once)[0][-1] + 0.05
-    assert score((t, xyz), kept)['lcss_5'] > score((t, xyz), once)['lcss_5']
+    assert score((t, xyz), written)['lcss_5'] > score((t, xyz), once)['lcss_5']
 
 
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
