@@ -113,6 +113,11 @@ RECORD_SEGMENT_S = 60.0
 #: on a host that slowed 1.5-2 times up to half the guided trials were, and a fresh-clone CI
 #: run lost all 5 attempts of one.
 SKILL_ATTEMPTS = 8
+#: Pause (s) before a lost trial's second attempt, doubled before each next one up to
+#: :data:`RETRY_PAUSE_MAX_S`: a host stalls in bursts (a main job lost all 8 attempts of a
+#: trial, 12 s apart, to stalls of up to 2 s), so the attempts spread over a minute more.
+RETRY_PAUSE_S = 1.0
+RETRY_PAUSE_MAX_S = 16.0
 #: A recorded 100 Hz stream below this mean rate lost messages (over a tenth of them): the
 #: trial is repeated, a stage fails. Of 216 robot and guided trials accepted in eight main jobs
 #: on a stalling host one streamed its skill at 81.6 Hz (17 gaps of 20-53 ms, the skill's time
@@ -405,9 +410,10 @@ class Experiment:
                  recover: Callable[[], str] | None = None) -> Scores:
         """Run ``trial()``, repeated when it was lost (:class:`TrialLost`).
 
-        At most :data:`SKILL_ATTEMPTS` attempts; every repetition is noted in the report. A
-        lost trial's recording is stopped, then ``recover()`` runs (by default
-        :meth:`stop_device`); what it says, if anything, joins the note.
+        At most :data:`SKILL_ATTEMPTS` attempts, the next after a pause that doubles
+        (:data:`RETRY_PAUSE_S`); every repetition is noted in the report. A lost trial's
+        recording is stopped, then ``recover()`` runs (by default :meth:`stop_device`); what it
+        says, if anything, joins the note.
         """
         from std_srvs.srv import Trigger
 
@@ -426,10 +432,12 @@ class Experiment:
                                      ) from error
                 if attempt == SKILL_ATTEMPTS:
                     raise
+                pause = min(RETRY_PAUSE_S * 2.0 ** (attempt - 1), RETRY_PAUSE_MAX_S)
                 attempt += 1
                 note = f'{what}: {error}{said}; attempt {attempt} of {SKILL_ATTEMPTS}'
                 self.report['notes'].append(note)
-                self.progress.say(note)
+                self.progress.say(f'{note}, in {pause:g} s')
+                time.sleep(pause)
 
     def stop_device(self) -> str:
         """Stop the novice's device (a lost trial's; the next starts a fresh one); says nothing."""

@@ -96,7 +96,7 @@ class StubGraph:
         self.calls.append(('set_params', node))
 
 
-def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
+def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
     from lcss_eval.experiment import (
         SKILL_ATTEMPTS,
         MessagesLost,
@@ -104,6 +104,8 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
         SkillLost,
     )
 
+    pauses = []
+    monkeypatch.setattr('lcss_eval.experiment.time.sleep', pauses.append)
     run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path)]))
     run.graph = StubGraph()
     outcomes = [RecordingLate('the recorder heard the device 1.20 s after the writing onset'),
@@ -132,6 +134,8 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path):
 
     with pytest.raises(RecordingLate):
         run.retrying('again', always_late)
+    # each trial's next attempt after a pause that doubles up to 16 s: a host stalls in bursts
+    assert pauses == [1, 2] + [1] + [1, 2, 4, 8, 16, 16, 16]
 
 
 class StubDevice(StubGraph):
@@ -153,6 +157,7 @@ def test_a_lost_trial_of_a_training_session_is_forgotten_and_repeated_alone(tmp_
                                                                          monkeypatch):
     from lcss_eval.experiment import MessagesLost, SkillLost
 
+    monkeypatch.setattr('lcss_eval.experiment.time.sleep', lambda seconds: None)
     run = Experiment(parse_args(['--letters', '3', '--training-trials', '2',
                                  '--out', str(tmp_path)]))
     run.graph = device = StubDevice()
