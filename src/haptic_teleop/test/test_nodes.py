@@ -72,9 +72,10 @@ def test_device_writes_a_glyph_at_100_hz(ros_graph) -> None:
     stop = ros_graph.call('/omni_device/stop', Trigger)
     stopped = json.loads(stop.message)
     assert stop.success and stopped['stopped'] == 'done'
-    # stamped on the poses' clock: a pose was published within a tick of the stop
-    assert stopped['stopped_at'] > started['started_at'] + duration
-    assert any(0.0 <= stopped['stopped_at'] - stamp_s(m) < 0.02 for m in poses)
+    # the stamp of the last pose sent before the stop, after the hand's end
+    assert stopped['last_pose_at'] > started['started_at'] + duration
+    ros_graph.wait_until(lambda: any(abs(stamp_s(m) - stopped['last_pose_at']) < 1e-6
+                                     for m in poses), 5, 'the last pose before the stop')
 
 
 @pytest.mark.ros

@@ -168,6 +168,15 @@ class SkillRun(NamedTuple):
     last_target_s: float
 
 
+class Recorded(NamedTuple):
+    """A pose topic's samples as recorded in a trial's bag: stamps (s) and positions (m)."""
+
+    t: np.ndarray
+    xyz: np.ndarray
+    bag: Path
+    topic: str
+
+
 class TrialLost(GraphError):
     """A trial was not measured as run: it is repeated (:meth:`Experiment.retrying`)."""
 
@@ -519,7 +528,7 @@ class Experiment:
         p = self.progress
         with p(f"'{letter}': replay the expert demos through mapper and arm"):
             demos = self.replay_expert(letter)
-            expert = self.save(letter, 'expert', kept(read_recorded(demos[0])))
+            expert = self.save(letter, 'expert', checked_window(read_recorded(demos[0])))
             t, xyz = load_as_scored(expert)
             t = t - t[0]
             entry = self.report['letters'][letter] = {
@@ -561,7 +570,7 @@ class Experiment:
         run = self.run_skill(limit)
         self.graph.trigger('/bag_recorder/stop')
         # the arm's writing is recorded until the skill's last command at least
-        arm = kept(read_recorded(bag), sent_until=run.last_target_s)
+        arm = checked_window(read_recorded(bag), sent_until=run.last_target_s)
         return self.save(letter, role, arm), run
 
     def start_novice_device(self, letter: str, learning_rate: float = 0.0) -> None:
@@ -639,7 +648,8 @@ class Experiment:
         if run is not None:
             # The recording must hold the guidance from its lead-in, which began before the
             # onset (GuidanceLate), to its end: the window ends there.
-            target = kept(read_recorded(bag, '/skill/target'), sent_until=run.last_target_s)
+            target = checked_window(read_recorded(bag, '/skill/target'),
+                                    sent_until=run.last_target_s)
             if target.t[0] > onset:
                 raise MessagesLost(f'{bag.name}: /skill/target begins {target.t[0] - onset:.2f} '
                                    's after the writing onset: the recording lost its head')
@@ -652,9 +662,9 @@ class Experiment:
             off = np.linalg.norm(target.xyz - target.xyz[0], axis=1) > HELD_TOL_M
             timing = {'skill_start_after_onset_s':
                       round(float(target.t[np.argmax(off)]) - onset, 3) if off.any() else None}
-        # the device's poses are recorded until it stopped (on its clock)
-        poses = kept(poses, window, DEVICE_MAX_GAP_S,
-                     sent_until=min(window[1], float(ended['stopped_at'])))
+        # the device's poses are recorded until the last one it sent before its stop
+        poses = checked_window(poses, window, DEVICE_MAX_GAP_S,
+                               sent_until=min(window[1], float(ended['last_pose_at'])))
         if target is not None:
             self.save(letter, f'{role}_target', target)
         written = self.save(letter, role, poses)
@@ -861,23 +871,14 @@ def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_p
                                    in loop_priorities(requested).items()) + '.')
 
 
-class Recorded(NamedTuple):
-    """A pose topic's samples as recorded in a trial's bag: stamps (s) and positions (m)."""
-
-    t: np.ndarray
-    xyz: np.ndarray
-    bag: Path
-    topic: str
-
-
 def read_recorded(bag: Path, topic: str = '/arm/ee_pose') -> Recorded:
     """Read the samples of the pose ``topic`` in ``bag``."""
     return Recorded(*load_trajectory(bag, topic), bag, topic)
 
 
-def kept(recorded: Recorded, window: tuple[float, float] = (-np.inf, np.inf),
-         max_gap: float = MAX_GAP_S, sent_until: float = -np.inf) -> Recorded:
-    """Keep the samples of ``recorded`` stamped within ``window`` (first, last; s).
+def checked_window(recorded: Recorded, window: tuple[float, float] = (-np.inf, np.inf),
+                   max_gap: float = MAX_GAP_S, sent_until: float = -np.inf) -> Recorded:
+    """Return the samples of ``recorded`` stamped within ``window`` (first, last; s), checked.
 
     A recording that lost messages (:func:`check_stream`, gaps up to ``max_gap`` s, also
     before ``sent_until``) raises :class:`MessagesLost`: a trial is repeated, a stage (the

@@ -9,9 +9,9 @@ import pytest
 from haptic_teleop.graph import GraphError, param_arg
 from lcss_eval.experiment import (
     Experiment,
+    checked_window,
     guidance_params,
     haptic_loop_priority,
-    kept,
     loop_priorities,
     parse_args,
     read_recorded,
@@ -231,7 +231,7 @@ def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_pat
     recorded = tmp_path / 'recorded.npz'
     save_npz(recorded, t + 100.0, xyz)
     run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path / 'out')]))
-    path = run.save('3', 'robot_svr', kept(read_recorded(recorded), (100.2, 101.65)))
+    path = run.save('3', 'robot_svr', checked_window(read_recorded(recorded), (100.2, 101.65)))
     with np.load(path, allow_pickle=False) as saved:
         written = (saved['t'], saved['xyz'])
     inside = (t >= 0.2 - 1e-9) & (t <= 1.65 + 1e-9)

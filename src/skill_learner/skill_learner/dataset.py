@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 import hashlib
+import math
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -196,7 +197,7 @@ def prepare_demo(
         raise ValueError('demo never moves (no speed above the rest threshold)')
     first, stop = moving[0], moving[-1] + 2
     if rest_radius > 0.0:
-        stop = end_of_motion(span, moving, rest_radius, round(TAIL_REST_S * rate_hz))
+        stop = end_of_motion(span, moving, rest_radius, math.ceil(TAIL_REST_S * rate_hz - 1e-9))
         away = np.flatnonzero(
             np.linalg.norm(span[first:stop] - span[first], axis=1) > rest_radius)
         if away.size:
@@ -210,16 +211,18 @@ def end_of_motion(span: np.ndarray, moving: np.ndarray, rest_radius: float,
                   min_rest: int) -> int:
     """Index past a demo's last motion, leaving out the twitches of the hand come to rest.
 
-    ``moving`` holds the (sorted) indices ``i`` where the hand moved from ``span[i]`` to
+    ``moving`` holds the (sorted) steps ``i`` in which the hand moved from ``span[i]`` to
     ``span[i + 1]``. From the end, a run of them that follows at least ``min_rest`` still
-    samples and never takes the hand more than ``rest_radius`` from where it rested is
-    dropped; the motion ends after the last run kept, including the sample it moved to.
+    steps is dropped while the hand, from where it rested before that run to the end of all
+    motion, stays within ``rest_radius``: what is dropped never leaves the kept end's
+    neighbourhood. The motion ends after the last run kept, with the sample it moved to.
     """
     runs = np.split(moving, np.flatnonzero(np.diff(moving) > 1) + 1)
+    last = moving[-1] + 2
     while len(runs) > 1:
-        start, end = runs[-1][0], runs[-1][-1] + 2
+        start = runs[-1][0]
         rested = start - runs[-2][-1] - 1
-        reach = np.max(np.linalg.norm(span[start:end] - span[start], axis=1))
+        reach = np.max(np.linalg.norm(span[start:last] - span[start], axis=1))
         if rested < min_rest or reach > rest_radius:
             break
         runs.pop()

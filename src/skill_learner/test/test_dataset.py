@@ -85,7 +85,7 @@ def test_rest_radius_trims_the_hesitation_before_the_stroke():
 def test_a_twitch_of_the_resting_hand_after_the_stroke_is_not_motion():
     t = np.arange(300) * 0.01
     x = 0.3 + np.clip(t - 0.5, 0.0, 1.0) * 0.04  # the stroke ends at 1.5 s
-    twitch = 4e-4 * np.clip((t - 2.0) / 0.06, 0.0, 1.0)  # 0.4 mm at 2.0 s, as in the bags
+    twitch = 4e-4 * np.clip((t - 2.0) / 0.06, 0.0, 1.0)  # 0.4 mm at 2.0 s (bags: 0.2 mm)
     demo = Raw(t, np.column_stack([x + twitch, np.zeros_like(t), np.full_like(t, 0.001)]))
     kept = prepare_demo(demo, 100.0, 0.002)
     trimmed = prepare_demo(demo, 100.0, 0.002, 0.0, 0.001)
@@ -98,15 +98,29 @@ def test_a_twitch_of_the_resting_hand_after_the_stroke_is_not_motion():
 
 def test_end_of_motion_keeps_the_settling_and_a_stroke_after_rest():
     span = np.zeros((40, 3))
-    span[:10, 0] = np.linspace(0.0, 0.01, 10)  # the stroke: moving 0-8
+    span[:10, 0] = np.linspace(0.0, 0.01, 10)  # the stroke: steps 0-8
     span[10:, 0] = 0.01
-    span[11, 0] = span[12:, 0] = 0.0103  # settling at once: 10-11, 0.3 mm
-    span[25:, 0] = 0.0108  # a 0.5 mm twitch after 13 still samples: 24
+    span[11, 0] = span[12:, 0] = 0.0103  # settling at once: steps 10-11, 0.3 mm
+    span[25:, 0] = 0.0108  # a 0.5 mm twitch after 13 still steps (11-23): step 24
     moving = np.flatnonzero(np.linalg.norm(np.diff(span, axis=0), axis=1) > 1e-5)
     assert list(moving) == [*range(9), 10, 24]
     assert end_of_motion(span, moving, 1e-3, 10) == 12  # settling kept, twitch dropped
+    assert end_of_motion(span, moving, 1e-3, 13) == 12  # a rest of exactly min_rest
     assert end_of_motion(span, moving, 1e-3, 14) == 26  # too short a rest: kept
+    assert end_of_motion(span, moving, 5e-4 + 1e-12, 10) == 12  # a reach of the radius
     assert end_of_motion(span, moving, 4e-4, 10) == 26  # reaches beyond the radius: kept
+
+
+def test_end_of_motion_keeps_a_stroke_made_of_small_moves_after_rest():
+    span = np.zeros((60, 3))
+    span[:10, 0] = np.linspace(0.0, 0.01, 10)  # the stroke: steps 0-8
+    span[10:, 0] = 0.01
+    for k, at in enumerate(range(21, 60, 12)):  # 0.8 mm moves, each after 11 still steps
+        span[at:, 0] = 0.01 + 8e-4 * (k + 1)
+    moving = np.flatnonzero(np.linalg.norm(np.diff(span, axis=0), axis=1) > 1e-5)
+    assert list(moving) == [*range(9), 20, 32, 44, 56]
+    # only the last move stays within 1 mm of where the hand rested before it
+    assert end_of_motion(span, moving, 1e-3, 10) == 46
 
 
 def test_scaler_weights_stretch_a_column():
