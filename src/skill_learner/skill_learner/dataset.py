@@ -195,9 +195,9 @@ def prepare_demo(
     moving = np.flatnonzero(speed > rest_speed)
     if moving.size == 0:
         raise ValueError('demo never moves (no speed above the rest threshold)')
-    first, stop = moving[0], moving[-1] + 2
+    first = moving[0]
+    stop = end_of_motion(span, moving, rest_radius, math.ceil(TAIL_REST_S * rate_hz - 1e-9))
     if rest_radius > 0.0:
-        stop = end_of_motion(span, moving, rest_radius, math.ceil(TAIL_REST_S * rate_hz - 1e-9))
         away = np.flatnonzero(
             np.linalg.norm(span[first:stop] - span[first], axis=1) > rest_radius)
         if away.size:
@@ -215,7 +215,8 @@ def end_of_motion(span: np.ndarray, moving: np.ndarray, rest_radius: float,
     ``span[i + 1]``. From the end, a run of them that follows at least ``min_rest`` still
     steps is dropped while the hand, from where it rested before that run to the end of all
     motion, stays within ``rest_radius``: what is dropped never leaves the kept end's
-    neighbourhood. The motion ends after the last run kept, with the sample it moved to.
+    neighbourhood (with ``rest_radius`` 0 nothing is). The motion ends after the last run
+    kept, with the sample it moved to.
     """
     runs = np.split(moving, np.flatnonzero(np.diff(moving) > 1) + 1)
     last = moving[-1] + 2
