@@ -73,6 +73,10 @@ class GraphError(RuntimeError):
     """A node died, a service failed or something did not appear in time."""
 
 
+class GraphTimeout(GraphError):
+    """Something did not appear, or a node did not answer, in time (a hung or starved node)."""
+
+
 def set_process_priority(pid: int, priority: int, name: str = '') -> None:
     """Run every thread of process ``pid`` (``name``) under SCHED_FIFO ``priority`` (0: normal).
 
@@ -287,7 +291,7 @@ class Graph:
         while not predicate():
             self.check_alive()
             if time.monotonic() > deadline:
-                raise GraphError(f'timed out after {timeout:.0f} s waiting for {what}')
+                raise GraphTimeout(f'timed out after {timeout:.0f} s waiting for {what}')
             time.sleep(0.02)
 
     def client(self, srv_type, service: str, timeout: float = 30.0):

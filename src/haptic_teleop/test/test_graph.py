@@ -9,7 +9,15 @@ import time
 
 import pytest
 
-from haptic_teleop.graph import StartLog, node_preexec, rt_permitted, set_process_priority
+from haptic_teleop.graph import (
+    Graph,
+    GraphError,
+    GraphTimeout,
+    StartLog,
+    node_preexec,
+    rt_permitted,
+    set_process_priority,
+)
 
 RUNNER = textwrap.dedent("""
     import subprocess, sys, time
@@ -142,3 +150,19 @@ def test_the_client_keeps_spinning_while_other_threads_destroy_its_subscriptions
             process.wait()
         client.close()
         lock.close()
+
+
+def test_a_wait_that_runs_out_is_a_timeout_and_a_dead_node_is_not():
+    healthy = type('Healthy', (), {'check_alive': lambda self: None})()
+    began = time.monotonic()
+    with pytest.raises(GraphTimeout, match='timed out after 0 s waiting for the answer'):
+        Graph.wait(healthy, lambda: False, 0.1, 'the answer')
+    assert time.monotonic() - began >= 0.1
+
+    def died() -> None:
+        raise GraphError('node bag_recorder_node exited with status 1')
+
+    dead = type('Dead', (), {'check_alive': lambda self: died()})()
+    with pytest.raises(GraphError, match='exited') as raised:
+        Graph.wait(dead, lambda: False, 10.0, 'the answer')
+    assert not isinstance(raised.value, GraphTimeout)

@@ -38,6 +38,7 @@ from haptic_teleop.graph import (
     SERVO_PRIORITY_ABOVE,
     Graph,
     GraphError,
+    GraphTimeout,
     rt_permitted,
     set_process_priority,
 )
@@ -405,9 +406,7 @@ class Experiment:
         try:
             state = self.topics.wait_state('/skill/state', seq, SKILL_ENDED, limit_s)
             ended = True
-        except GraphError as error:
-            if 'timed out' not in str(error):
-                raise
+        except GraphTimeout:
             state, ended = {}, False
         duration = time.monotonic() - began
         self.graph.trigger('/skill_learner/stop')
@@ -417,9 +416,12 @@ class Experiment:
 
     def retrying(self, what: str, trial: Callable[[], Scores],
                  recover: Callable[[], str] | None = None) -> Scores:
-        """Run ``trial()``, repeated when it was lost (:class:`TrialLost`).
+        """Run ``trial()``, repeated when it was lost (:class:`TrialLost`) or timed out.
 
-        At most :data:`SKILL_ATTEMPTS` attempts, the next after a pause that doubles
+        A node that did not answer in time (:class:`GraphTimeout`) was most likely starved on
+        a stalled host: a fresh-clone CI run's recorder, lowest in the real-time loop, left a
+        request unanswered for 60 s after a lost attempt, and the stage failed. At most
+        :data:`SKILL_ATTEMPTS` attempts, the next after a pause that doubles
         (:data:`RETRY_PAUSE_S`); every repetition is noted in the report. A lost trial's
         recording is stopped, then ``recover()`` runs (by default :meth:`stop_device`); what it
         says, if anything, joins the note.
@@ -430,7 +432,7 @@ class Experiment:
         while True:
             try:
                 return trial()
-            except TrialLost as error:
+            except (TrialLost, GraphTimeout) as error:
                 try:
                     # Not a trigger: the recording may already be stopped ('not recording').
                     self.graph.call(Trigger, '/bag_recorder/stop')

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from haptic_teleop.graph import GraphError, param_arg
+from haptic_teleop.graph import GraphError, GraphTimeout, param_arg
 from lcss_eval.experiment import (
     Experiment,
     checked_window,
@@ -136,6 +136,18 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
         run.retrying('again', always_late)
     # each trial's next attempt after a pause that doubles up to 16 s: a host stalls in bursts
     assert pauses == [1, 2] + [1] + [1, 2, 4, 8, 16, 16, 16]
+
+    # a node that did not answer in time (starved on a stalled host) is waited for as well,
+    # but a node that died fails the stage at once
+    outcomes.extend([GraphTimeout('timed out after 60 s waiting for the response of '
+                                  '/bag_recorder/set_parameters'), 'answered',
+                     GraphError('node bag_recorder_node exited with status 1'), 'never'])
+    assert run.retrying("'3' novice_unguided", trial) == 'answered'
+    assert run.report['notes'][-1].endswith(
+        f'/bag_recorder/set_parameters; attempt 2 of {SKILL_ATTEMPTS}')
+    with pytest.raises(GraphError, match='exited'):
+        run.retrying("'3' novice_unguided", trial)
+    assert outcomes == ['never']
 
 
 class StubDevice(StubGraph):
