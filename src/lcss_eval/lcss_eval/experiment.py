@@ -309,8 +309,8 @@ class Topics:
             if np.linalg.norm(error) < MOVE_TOL:
                 break
             if time.monotonic() > deadline:
-                raise GraphError(f'arm did not reach {np.round(target, 4).tolist()} '
-                                 f'(at {np.round(self.pose, 4).tolist()})')
+                raise GraphTimeout(f'arm did not reach {np.round(target, 4).tolist()} '
+                                   f'(at {np.round(self.pose, 4).tolist()})')
             vel = MOVE_GAIN * error
             speed = np.linalg.norm(vel)
             if speed > MOVE_SPEED:
@@ -422,9 +422,10 @@ class Experiment:
         a stalled host: a fresh-clone CI run's recorder, lowest in the real-time loop, left a
         request unanswered for 60 s after a lost attempt, and the stage failed. At most
         :data:`SKILL_ATTEMPTS` attempts, the next after a pause that doubles
-        (:data:`RETRY_PAUSE_S`); every repetition is noted in the report. A lost trial's
-        recording is stopped, then ``recover()`` runs (by default :meth:`stop_device`); what it
-        says, if anything, joins the note.
+        (:data:`RETRY_PAUSE_S`); every repetition is noted in the report. A lost trial's skill
+        and recording are stopped (a request that timed out may still be served: the node serves
+        a service's requests in order), then ``recover()`` runs (by default
+        :meth:`stop_device`); what it says, if anything, joins the note.
         """
         from std_srvs.srv import Trigger
 
@@ -434,6 +435,7 @@ class Experiment:
                 return trial()
             except (TrialLost, GraphTimeout) as error:
                 try:
+                    self.graph.trigger('/skill_learner/stop')  # succeeds when none runs
                     # Not a trigger: the recording may already be stopped ('not recording').
                     self.graph.call(Trigger, '/bag_recorder/stop')
                     done = (recover or self.stop_device)()

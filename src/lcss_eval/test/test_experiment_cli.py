@@ -119,7 +119,8 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
         return outcome
 
     assert run.retrying("'3' novice_unguided", trial) == 'scores'
-    assert run.graph.calls == [('call', '/bag_recorder/stop'), ('stop', 'omni_device_node')] * 2
+    assert run.graph.calls == [('trigger', '/skill_learner/stop'), ('call', '/bag_recorder/stop'),
+                               ('stop', 'omni_device_node')] * 2
     notes = run.report['notes'][-2:]
     assert '1.20 s after the writing onset; attempt 2 of' in notes[0]
     assert notes[1].endswith(f'stale arm status; attempt 3 of {SKILL_ATTEMPTS}')
@@ -142,7 +143,10 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
     outcomes.extend([GraphTimeout('timed out after 60 s waiting for the response of '
                                   '/bag_recorder/set_parameters'), 'answered',
                      GraphError('node bag_recorder_node exited with status 1'), 'never'])
+    run.graph.calls.clear()
     assert run.retrying("'3' novice_unguided", trial) == 'answered'
+    assert run.graph.calls == [('trigger', '/skill_learner/stop'), ('call', '/bag_recorder/stop'),
+                               ('stop', 'omni_device_node')]
     assert run.report['notes'][-1].endswith(
         f'/bag_recorder/set_parameters; attempt 2 of {SKILL_ATTEMPTS}')
     with pytest.raises(GraphError, match='exited'):
@@ -202,8 +206,8 @@ def test_a_lost_trial_of_a_training_session_is_forgotten_and_repeated_alone(tmp_
             for trial in session['trials']] == [(0, 1), (1, 2)]
     # one device throughout, but a fresh one for a first trial: a lost trial ends on it and
     # is forgotten
-    forget = [('call', '/bag_recorder/stop'), ('trigger', '/omni_device/stop'),
-              ('trigger', '/omni_device/forget')]
+    forget = [('trigger', '/skill_learner/stop'), ('call', '/bag_recorder/stop'),
+              ('trigger', '/omni_device/stop'), ('trigger', '/omni_device/forget')]
     fresh = [('stop', 'omni_device_node'), ('start', '3', 0.5)]
     assert device.calls == [('set_params', 'guidance'), fresh[1]] + forget + fresh \
         + forget * 3 + [('stop', 'omni_device_node')]
