@@ -167,9 +167,7 @@ def bench_search(demos: list[Trajectory], args: argparse.Namespace) -> dict:
     result = {}
     for mode, jobs in (('fast', 1), ('fast', args.n_jobs), ('exhaustive', args.n_jobs)):
         start = time.perf_counter()
-        # the optimum each search finds (size_tolerance 0), not the smaller model near it
-        best, evaluated = SVRSkill(search=mode, size_tolerance=0.0,
-                                   n_jobs=jobs).search_grid(Xs, Ys)
+        best, evaluated = SVRSkill(search=mode, n_jobs=jobs).search_grid(Xs, Ys)
         result[f'{mode}_jobs{jobs}'] = {'time_s': time.perf_counter() - start,
                                         'evaluated': evaluated,
                                         'best': [(c, g, m) for c, g, m in best]}

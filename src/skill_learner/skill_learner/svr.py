@@ -16,11 +16,6 @@ wherever the arm is, and an even thinning leaves that region about two augmented
 few mm high). With ``epsilon`` they bound the number of support vectors and so the size.
 The search runs on ``search_samples`` of them with the looser stopping tolerance
 ``search_tol`` (LIBSVM -e), the final models with LIBSVM's default 1e-3.
-Of the searched (C, gamma) of an axis whose CV MSE is within ``size_tolerance`` of the best,
-the one whose fold models kept the fewest support vectors is taken: CV MSEs that close are
-within the search's noise, and the support vectors are the model's size. Over seeds 0-4 of the
-shipped demos 0.2 kept every 'b' within the paper's 14 kB (seed 0 had 15.4 kB at the best CV
-MSE) and moved the rollouts' LCSS within the seeds' noise (scripts/bench_seeds.py).
 After the search each axis's tube is widened where the data allow it: at the axis's best C and
 gamma, the multipliers of ``widen`` (increasing) are tried in order and ``epsilon x m`` is kept
 for the last ``m`` before the first whose CV MSE exceeds the base tube's by more than
@@ -85,25 +80,21 @@ def _options(kernel: str, c_exp: float, g_exp: float, epsilon: float, tol: float
 def cv_row(
     X: np.ndarray, y: np.ndarray, folds: np.ndarray, kernel: str, g_exp: float,
     c_exps: list[float], epsilon: float, tol: float,
-) -> list[tuple[float, float]]:
-    """K-fold CV MSE, and the fold models' mean support vectors, of every C in ``c_exps``.
-
-    One gamma: one joblib task. Returns (mse, n_sv) per C.
-    """
+) -> list[float]:
+    """K-fold CV MSE of every C in ``c_exps`` at one gamma (one joblib task)."""
     k = int(folds.max()) + 1
     problems = [(_problem(X[folds != f], y[folds != f]), X[folds == f], y[folds == f])
                 for f in range(k)]
     out = []
     for c_exp in c_exps:
-        sq, n_sv = 0.0, 0
+        sq = 0.0
         for prob, Xv, yv in problems:
             model = svm_train(prob, _options(kernel, c_exp, g_exp, epsilon, tol))
-            n_sv += model.l
             # the kernel expansion in numpy: svm_predict converts row by row in Python
             sv, coef, rho, gamma = model_arrays(model, X.shape[1])
             pred = expansion(Xv, sv, coef, rho, gamma, kernel)
             sq += float(np.sum((pred - yv) ** 2))
-        out.append((sq / y.size, n_sv / k))
+        out.append(sq / y.size)
     return out
 
 
@@ -186,14 +177,12 @@ class SVRSkill(SkillEstimator):
         start_s: float = 0.15, search_samples: int = 300,
         search_tol: float = 0.01, refine_top: int = 2,
         widen: Sequence[float] = (1.25, 1.5, 1.75, 2.0), widen_tolerance: float = 0.15,
-        size_tolerance: float = 0.2, sv_decimals: int = 5, coef_digits: int = 6,
-        n_jobs: int = 2, **common: Any,
+        sv_decimals: int = 5, coef_digits: int = 6, n_jobs: int = 2, **common: Any,
     ) -> None:
         """Search, sample and storage settings; ``common`` goes to :class:`SkillEstimator`."""
         super().__init__(**common)
         self.widen = tuple(float(m) for m in widen)
         self.widen_tolerance = widen_tolerance
-        self.size_tolerance = size_tolerance
         self.sv_decimals = sv_decimals
         self.coef_digits = coef_digits
         self.kernel = kernel
@@ -211,10 +200,7 @@ class SVRSkill(SkillEstimator):
 
     # search ----------------------------------------------------------------------
     def _evaluate(self, X, Y, folds, points: list[tuple[int, float, float]], cache: dict):
-        """(CV MSE, support vectors) of (axis, c_exp, g_exp) points not yet in ``cache``.
-
-        In parallel, one task per (axis, gamma) row.
-        """
+        """CV MSE of (axis, c_exp, g_exp) points not yet in ``cache``, in parallel by row."""
         rows: dict[tuple[int, float], list[float]] = {}
         for axis, c_exp, g_exp in points:
             if (axis, c_exp, g_exp) not in cache:
@@ -225,9 +211,9 @@ class SVRSkill(SkillEstimator):
                             self.search_tol)
             for a, g in keys
         )
-        for (axis, g_exp), scores in zip(keys, results):
-            for c_exp, score in zip(rows[(axis, g_exp)], scores):
-                cache[(axis, c_exp, g_exp)] = score
+        for (axis, g_exp), mses in zip(keys, results):
+            for c_exp, mse in zip(rows[(axis, g_exp)], mses):
+                cache[(axis, c_exp, g_exp)] = mse
         self._report('svr_search', len(cache) / self._grid_size(Y.shape[1]),
                      evaluated=len(cache))
 
@@ -239,25 +225,15 @@ class SVRSkill(SkillEstimator):
         return n_axes * EXPONENTS.size * (EXPONENTS.size if self.kernel == 'rbf' else 1)
 
     def _best(self, cache: dict, axis: int) -> tuple[float, float, float]:
-        """(c_exp, g_exp, cv_mse) of the fewest support vectors within ``size_tolerance``."""
-        points = [(mse, n_sv, c, g) for (a, c, g), (mse, n_sv) in cache.items() if a == axis]
-        limit = (1.0 + self.size_tolerance) * min(points)[0]
-        _, mse, c_exp, g_exp = min((n_sv, mse, c, g) for mse, n_sv, c, g in points
-                                   if mse <= limit)
+        mse, c_exp, g_exp = min((m, c, g) for (a, c, g), m in cache.items() if a == axis)
         return c_exp, g_exp, mse
 
     def search_grid(self, Xs: np.ndarray, Ys: np.ndarray) -> tuple[list[tuple], int]:
-        """Chosen (c_exp, g_exp, cv_mse) per axis and the number of grid points evaluated.
-
-        The choice is the smallest model within ``size_tolerance`` of the best CV MSE (0: the
-        best CV MSE itself).
-        """
+        """Best (c_exp, g_exp, cv_mse) per axis and the number of grid points evaluated."""
         if self.kernel not in KERNELS:
             raise ValueError(f'unknown kernel {self.kernel!r}; use one of {sorted(KERNELS)}')
         if self.search not in ('fast', 'exhaustive'):
             raise ValueError(f'unknown search {self.search!r}; use fast or exhaustive')
-        if not self.size_tolerance >= 0.0:
-            raise ValueError(f'size_tolerance must be >= 0, got {self.size_tolerance}')
         folds = self._folds(Xs.shape[0])
         gammas = EXPONENTS if self.kernel == 'rbf' else np.array([0])
         axes = range(Ys.shape[1])
@@ -272,7 +248,7 @@ class SVRSkill(SkillEstimator):
             self._evaluate(Xs, Ys, folds, grid, cache)
             fine = set()
             for a in axes:
-                ranked = sorted((m, c, g) for (ax, c, g), (m, _) in cache.items() if ax == a)
+                ranked = sorted((m, c, g) for (ax, c, g), m in cache.items() if ax == a)
                 for _, c0, g0 in ranked[: self.refine_top]:
                     for c in range(max(-10, c0 - 2), min(10, c0 + 2) + 1):
                         for g in (range(max(-10, g0 - 2), min(10, g0 + 2) + 1)
@@ -303,7 +279,7 @@ class SVRSkill(SkillEstimator):
                             self.epsilon * m, self.search_tol)
             for a, m in tasks
         )
-        cv = {task: scores[0][0] for task, scores in zip(tasks, mses)}
+        cv = {task: mse[0] for task, mse in zip(tasks, mses)}
         chosen = []
         for a, (_, _, base) in enumerate(best):
             epsilon, mse = self.epsilon, base

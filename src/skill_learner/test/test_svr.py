@@ -49,29 +49,12 @@ def test_fast_search_within_5_percent_of_exhaustive():
     X = rng.uniform(-1, 1, (60, 3))
     y = np.column_stack([np.sin(2.5 * X[:, 0]) * X[:, 1], np.tanh(3 * X[:, 2])])
     y = y + 0.02 * rng.standard_normal(y.shape)
-    # the optimum itself (size_tolerance 0): a smaller model near it is chosen after the search
-    fast, n_fast = SVRSkill(search='fast', folds=3, epsilon=0.02, size_tolerance=0.0,
-                            n_jobs=2).search_grid(X, y)
-    full, n_full = SVRSkill(search='exhaustive', folds=3, epsilon=0.02, size_tolerance=0.0,
+    fast, n_fast = SVRSkill(search='fast', folds=3, epsilon=0.02, n_jobs=2).search_grid(X, y)
+    full, n_full = SVRSkill(search='exhaustive', folds=3, epsilon=0.02,
                             n_jobs=2).search_grid(X, y)
     assert n_full == 2 * 21 * 21 and n_fast < n_full / 3
     for (_, _, mse_fast), (_, _, mse_full) in zip(fast, full):
         assert mse_full <= mse_fast <= 1.05 * mse_full
-
-
-def test_the_fewest_support_vectors_within_the_size_tolerance_of_the_best_cv_mse_are_chosen():
-    # (axis, log2 C, log2 gamma): (CV MSE, the fold models' mean support vectors)
-    cache = {(0, 1, -2): (0.010, 50.0), (0, 4, -3): (0.012, 30.0), (0, 6, -5): (0.0121, 10.0),
-             (1, 2, -1): (0.020, 40.0), (1, 3, -1): (0.030, 20.0)}
-    assert SVRSkill(size_tolerance=0.0)._best(cache, 0) == (1, -2, 0.010)
-    assert SVRSkill(size_tolerance=0.2)._best(cache, 0) == (4, -3, 0.012)  # the limit is in
-    assert SVRSkill(size_tolerance=0.25)._best(cache, 0) == (6, -5, 0.0121)
-    assert SVRSkill(size_tolerance=0.2)._best(cache, 1) == (2, -1, 0.020)  # axes apart
-    # ties in size go to the lower CV MSE
-    cache[(0, 5, -3)] = (0.011, 30.0)
-    assert SVRSkill(size_tolerance=0.2)._best(cache, 0) == (5, -3, 0.011)
-    with pytest.raises(ValueError, match='size_tolerance'):
-        SVRSkill(size_tolerance=-0.1).search_grid(np.zeros((10, 2)), np.zeros((10, 1)))
 
 
 def test_the_tube_widens_where_the_data_disagree_and_stays_narrow_where_they_do_not():
