@@ -72,8 +72,37 @@ def test_colcon_layout_matches_ros2_run(colcon_install: Path) -> None:
             assert path.exists() and os.access(path, os.X_OK), path
 
 
+#: Seconds a node of the install may take to serve its parameters. Eight nodes start at once:
+#: on a host whose 10 M-step Python loop took 3.4 s, skill_learner_node was still importing
+#: torch after 8 s, the fixed wait before.
+START_TIMEOUT_S = 120.0
+
+
+def serving(client_node, exe: str, proc: subprocess.Popen) -> bool:
+    """Wait until node ``exe`` serves its parameters (False: it exited or timed out first).
+
+    run_node sets its SIGINT handler before it creates the node, whose parameter services come
+    with it. A SIGINT that comes earlier meets the imports: it killed the learner there with a
+    traceback, and in a fresh-clone CI run the learner then never stopped.
+    """
+    from rcl_interfaces.srv import GetParameters
+
+    client = client_node.create_client(GetParameters,
+                                       f'/{exe.removesuffix("_node")}/get_parameters')
+    deadline = time.monotonic() + START_TIMEOUT_S
+    try:
+        while not client.service_is_ready():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        return True
+    finally:
+        client_node.destroy_client(client)
+
+
 @pytest.mark.slow
-def test_installed_executables_start_and_stop(colcon_install: Path) -> None:
+@pytest.mark.ros
+def test_installed_executables_start_and_stop(colcon_install: Path, ros_graph) -> None:
     env = installed_env(colcon_install)
     nodes: dict[str, subprocess.Popen] = {}
     for package in PACKAGES:
@@ -86,12 +115,14 @@ def test_installed_executables_start_and_stop(colcon_install: Path) -> None:
             result = subprocess.run([str(path), '--help'], env=env, capture_output=True,
                                     text=True, timeout=120)
             assert result.returncode == 0, f'{exe} --help: {result.stdout}{result.stderr}'
-    time.sleep(8.0)
     failures = []
     for exe, proc in nodes.items():
-        if proc.poll() is not None:
+        if serving(ros_graph.node, exe, proc):
+            proc.send_signal(signal.SIGINT)
+        elif proc.poll() is not None:
             failures.append(f'{exe} died at start ({proc.returncode}):\n{proc.stdout.read()}')
         else:
+            failures.append(f'{exe} did not start in {START_TIMEOUT_S:.0f} s')
             proc.send_signal(signal.SIGINT)
     for exe, proc in nodes.items():
         try:
