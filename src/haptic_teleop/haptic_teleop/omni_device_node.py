@@ -107,7 +107,6 @@ class OmniDeviceNode(Node):
         self._warn = ros_util.ThrottledWarnings(self.get_logger(), 1.0)
         self.last_wall = time.monotonic()
         self.substeps = 0
-        self.last_pose_ns = 0  # the stamp of the last /omni/pose published (ns, 0: none yet)
         self.per_sample = max(1, int(round(sim_rate / self.publish_rate)))
         self.relay_last: tuple[int, np.ndarray] | None = None
 
@@ -201,10 +200,12 @@ class OmniDeviceNode(Node):
         learned, felt = self._end_trial()
         self._set_state('idle')
         response.success = True
-        # the trial's poses end with the last one sent (a late tick's catch-up comes after)
+        # the trial's poses end with the last one sent (a late tick's catch-up comes after):
+        # the refilled message holds its stamp (0 before the first)
+        last_pose_ns = ros_util.stamp_ns(self._pose_out.header.stamp)
         response.message = json.dumps({'stopped': was, 'learned': learned,
                                        'felt_s': round(felt, 3),
-                                       'last_pose_at': self.last_pose_ns * 1e-9})
+                                       'last_pose_at': last_pose_ns * 1e-9})
         return response
 
     def _on_forget(self, request, response):
@@ -300,9 +301,7 @@ class OmniDeviceNode(Node):
 
         The messages are built once and refilled: publish serialises them at once.
         """
-        at = self.get_clock().now() if at is None else at
-        self.last_pose_ns = at.nanoseconds
-        stamp = at.to_msg()
+        stamp = (self.get_clock().now() if at is None else at).to_msg()
         pose, twist = self._pose_out, self._twist_out
         pose.header.stamp = twist.header.stamp = stamp
         p, v = pose.pose.position, twist.twist.linear
