@@ -229,51 +229,53 @@ class Progress:
 
 
 class Topics:
-    """Client-side subscriptions: the live arm pose and the nodes' latched JSON states."""
+    """Client-side subscriptions: the nodes' latched JSON states, the arm pose while it moves."""
 
     STATE_TOPICS = ('/skill/state', '/bag_player/state', '/omni/state')
 
     def __init__(self, graph: Graph) -> None:
-        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from geometry_msgs.msg import TwistStamped
         from std_msgs.msg import String
 
         from haptic_teleop.ros_util import LATCHED_QOS, STREAM_QOS
 
         self.graph = graph
         self._lock = threading.Lock()
-        self.pose: np.ndarray | None = None
         self._states: dict[str, tuple[int, dict]] = {t: (0, {}) for t in self.STATE_TOPICS}
         self._twist_type = TwistStamped
         node = graph.node
-        node.create_subscription(PoseStamped, '/arm/ee_pose', self._on_pose, STREAM_QOS)
         for topic in self.STATE_TOPICS:
             node.create_subscription(String, topic, lambda m, t=topic: self._on_state(t, m),
                                      LATCHED_QOS)
         self.cmd_pub = node.create_publisher(TwistStamped, '/arm/cmd_vel', STREAM_QOS)
 
-    def _on_pose(self, msg) -> None:
-        p = msg.pose.position
-        with self._lock:
-            self.pose = np.array([p.x, p.y, p.z])
+    @contextmanager
+    def _subscribed(self, msg_type: type, topic: str,
+                    callback: Callable[[Any], None]) -> Iterator[None]:
+        """Keep a stream subscription of this client only while the context lasts.
 
-    def wait_device_poses(self, count: int, timeout: float) -> None:
-        """Wait until ``count`` /omni/pose messages of the running device reach this client.
-
-        Subscribed only while waiting: the device streams at 500 Hz, and a subscription kept
-        for the whole run costs the 2 cores the guidance servo needs during the trials.
+        The runner's node spins on the SingleThreadedExecutor, which rebuilds its wait set in
+        Python on each message: the 100 Hz arm pose, once kept for the whole run, took the
+        runner from 0.05-0.09 to 0.21 of a core in a guided trial, on the 2 cores its haptic
+        loop needs (the 500 Hz device pose would take more).
         """
-        from geometry_msgs.msg import PoseStamped
-
         from haptic_teleop.ros_util import STREAM_QOS
 
-        received = []
-        sub = self.graph.node.create_subscription(
-            PoseStamped, '/omni/pose', lambda msg: received.append(None), STREAM_QOS)
+        node = self.graph.node
+        sub = node.create_subscription(msg_type, topic, callback, STREAM_QOS)
         try:
+            yield
+        finally:
+            node.destroy_subscription(sub)
+
+    def wait_device_poses(self, count: int, timeout: float) -> None:
+        """Wait until ``count`` /omni/pose messages of the running device reach this client."""
+        from geometry_msgs.msg import PoseStamped
+
+        received = []
+        with self._subscribed(PoseStamped, '/omni/pose', lambda msg: received.append(None)):
             self.graph.wait(lambda: len(received) >= count, timeout,
                             "the new omni_device's /omni/pose")
-        finally:
-            self.graph.node.destroy_subscription(sub)
 
     def _on_state(self, topic: str, msg) -> None:
         try:
@@ -299,25 +301,36 @@ class Topics:
 
     def move_to(self, target: np.ndarray, timeout: float = 30.0) -> None:
         """Drive the arm to ``target`` (arm_base) with a proportional /arm/cmd_vel stream."""
-        self.graph.wait(lambda: self.pose is not None, 30.0, 'the first /arm/ee_pose')
-        deadline = time.monotonic() + timeout
-        msg = self._twist_type()
-        msg.header.frame_id = 'arm_base'
-        while True:
-            self.graph.check_alive()
-            error = np.asarray(target) - self.pose
-            if np.linalg.norm(error) < MOVE_TOL:
-                break
-            if time.monotonic() > deadline:
-                raise GraphTimeout(f'arm did not reach {np.round(target, 4).tolist()} '
-                                   f'(at {np.round(self.pose, 4).tolist()})')
-            vel = MOVE_GAIN * error
-            speed = np.linalg.norm(vel)
-            if speed > MOVE_SPEED:
-                vel *= MOVE_SPEED / speed
-            self._publish(vel, msg)
-            time.sleep(0.01)
-        self._publish(np.zeros(3), msg)
+        from geometry_msgs.msg import PoseStamped
+
+        poses: list[np.ndarray] = []
+
+        def on_pose(msg) -> None:
+            p = msg.pose.position
+            poses.append(np.array([p.x, p.y, p.z]))
+
+        with self._subscribed(PoseStamped, '/arm/ee_pose', on_pose):
+            self.graph.wait(lambda: bool(poses), 30.0, 'the first /arm/ee_pose')
+            deadline = time.monotonic() + timeout
+            msg = self._twist_type()
+            msg.header.frame_id = 'arm_base'
+            while True:
+                self.graph.check_alive()
+                pose = poses[-1]
+                del poses[:-1]
+                error = np.asarray(target) - pose
+                if np.linalg.norm(error) < MOVE_TOL:
+                    break
+                if time.monotonic() > deadline:
+                    raise GraphTimeout(f'arm did not reach {np.round(target, 4).tolist()} '
+                                       f'(at {np.round(pose, 4).tolist()})')
+                vel = MOVE_GAIN * error
+                speed = np.linalg.norm(vel)
+                if speed > MOVE_SPEED:
+                    vel *= MOVE_SPEED / speed
+                self._publish(vel, msg)
+                time.sleep(0.01)
+            self._publish(np.zeros(3), msg)
 
     def _publish(self, vel: np.ndarray, msg) -> None:
         msg.header.stamp = self.graph.node.get_clock().now().to_msg()

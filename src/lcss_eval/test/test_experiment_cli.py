@@ -1,9 +1,11 @@
 """skill_experiment fails loudly: non-zero exit naming the stage and the reason."""
 
+import itertools
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from haptic_teleop.graph import GraphError, GraphTimeout, param_arg
@@ -235,8 +237,6 @@ def test_a_lost_trial_of_a_training_session_is_forgotten_and_repeated_alone(tmp_
 
 
 def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_path):
-    import numpy as np
-
     from lcss_eval.metrics import score, trim_rest
     from lcss_eval.trajectory_io import save_npz
 
@@ -261,8 +261,6 @@ def test_a_saved_trajectory_keeps_its_rests_so_the_score_drops_them_once(tmp_pat
 
 
 def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
-    import numpy as np
-
     from lcss_eval.experiment import DEVICE_MAX_GAP_S, MessagesLost, check_stream
 
     t = np.arange(300) * 0.01 + 5.0  # 3 s of a 100 Hz stream
@@ -291,8 +289,6 @@ def test_a_recording_that_lost_messages_is_told_from_a_whole_one():
 
 
 def test_the_stamps_of_a_recorded_force_stream_within_a_window(tmp_path):
-    import numpy as np
-
     from haptic_teleop import bag_io
     from lcss_eval.experiment import MessagesLost, check_stream, stamps_within
 
@@ -358,3 +354,73 @@ def test_a_failed_run_writes_what_it_finished_marked_incomplete(tmp_path, monkey
     monkeypatch.setattr(run, 'start_graph', lambda: None)
     monkeypatch.setattr(run, 'run_letter', replay_failed)
     assert run.run() == 1 and not (tmp_path / 'report.json').exists()
+
+
+class StubArm:
+    """A client node and an arm: /arm/cmd_vel moves the pose that /arm/ee_pose delivers.
+
+    Each command moves the pen for 10 ms and delivers its new pose to every pose subscriber;
+    a new subscriber gets the current pose at once, as a running arm's next status.
+    """
+
+    def __init__(self, pose) -> None:
+        self.pose = np.asarray(pose, dtype=float)
+        self.subscriptions: dict[int, tuple[str, object]] = {}
+        self.commands: list = []
+        self._handles = itertools.count()
+
+    def create_subscription(self, msg_type, topic: str, callback, qos) -> int:
+        handle = next(self._handles)
+        self.subscriptions[handle] = (topic, callback)
+        if topic == '/arm/ee_pose':
+            self._deliver()
+        return handle
+
+    def destroy_subscription(self, handle: int) -> None:
+        del self.subscriptions[handle]
+
+    def create_publisher(self, msg_type, topic: str, qos):
+        assert topic == '/arm/cmd_vel'
+        return self
+
+    def get_clock(self):
+        from rclpy.clock import Clock
+
+        return Clock()
+
+    def publish(self, msg) -> None:
+        v = msg.twist.linear
+        self.commands.append((v.x, v.y, v.z))
+        self.pose = self.pose + 0.01 * np.array([v.x, v.y, v.z])
+        self._deliver()
+
+    def pose_subscribers(self) -> int:
+        return sum(topic == '/arm/ee_pose' for topic, _ in self.subscriptions.values())
+
+    def _deliver(self) -> None:
+        from geometry_msgs.msg import PoseStamped
+
+        msg = PoseStamped()
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, self.pose)
+        for topic, callback in list(self.subscriptions.values()):
+            if topic == '/arm/ee_pose':
+                callback(msg)
+
+
+def test_the_runner_hears_the_arm_pose_only_while_it_moves_the_arm(monkeypatch):
+    from haptic_teleop.graph import Graph
+    from lcss_eval import experiment
+    from lcss_eval.experiment import MOVE_TOL, Topics
+
+    monkeypatch.setattr(experiment.time, 'sleep', lambda seconds: None)
+    arm = StubArm([0.30, 0.0, 0.05])
+    graph = type('ArmGraph', (), {'node': arm, 'check_alive': lambda self: None,
+                                  'wait': Graph.wait})()
+    topics = Topics(graph)
+    assert arm.pose_subscribers() == 0
+    target = np.array([0.29, 0.01, 0.04])
+    topics.move_to(target)
+    assert np.linalg.norm(arm.pose - target) < MOVE_TOL
+    assert arm.commands[-1] == (0.0, 0.0, 0.0)  # the arm is left with a halt
+    assert arm.pose_subscribers() == 0
+    assert len(arm.subscriptions) == len(Topics.STATE_TOPICS)
