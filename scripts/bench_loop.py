@@ -44,6 +44,7 @@ from haptic_teleop.graph import (
     CLIENT_SETTLE_S,
     SERVO_PRIORITY_ABOVE,
     ClientNode,
+    cpu_seconds,
     node_preexec,
     rt_permitted,
 )
@@ -118,12 +119,6 @@ def _command(exe: str, params: dict | None = None, params_file: str | None = Non
         text = ('true' if value else 'false') if isinstance(value, bool) else repr(value)
         cmd += ['-p', f'{key}:={text}']
     return cmd
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU seconds of a process (from /proc/<pid>/stat)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _percentiles(values: list[float] | np.ndarray) -> dict[str, float]:

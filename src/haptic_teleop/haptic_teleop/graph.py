@@ -9,6 +9,7 @@ started from the console scripts in ``sys.prefix/bin`` with ``-p name:=value`` p
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import suppress
 import ctypes
 import fcntl
 import json
@@ -92,6 +93,12 @@ def set_process_priority(pid: int, priority: int, name: str = '') -> None:
                 pass  # the thread ended meanwhile
     except OSError as error:
         raise GraphError(f'{name or pid}: SCHED_FIFO {priority} refused: {error}') from error
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a running process (from /proc/<pid>/stat)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def claim_domain() -> tuple[int, TextIO]:
@@ -201,6 +208,7 @@ class Graph:
                                                     'ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                     'AMENT_PREFIX_PATH')})
         self.procs: dict[str, subprocess.Popen] = {}
+        self._cpu_of_stopped: dict[str, float] = {}
         self._clients: dict[tuple, Any] = {}
         self._settled: dict[tuple, float] = {}
         self._starts = StartLog()
@@ -236,6 +244,14 @@ class Graph:
         self._starts.record(exe, time.monotonic())
         return proc
 
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU seconds each executable has used so far, its stopped processes' included."""
+        used = dict(self._cpu_of_stopped)
+        for exe, proc in self.procs.items():
+            with suppress(OSError):  # it exited a moment ago: check_alive reports it
+                used[exe] = used.get(exe, 0.0) + cpu_seconds(proc.pid)
+        return used
+
     def set_priority(self, exe: str, priority: int) -> None:
         """Run the started process ``exe`` under SCHED_FIFO ``priority`` from now (0: normal).
 
@@ -268,6 +284,9 @@ class Graph:
         if proc is None:
             return None
         if proc.poll() is None:
+            with suppress(OSError):  # what its shutdown takes is left out
+                self._cpu_of_stopped[exe] = (self._cpu_of_stopped.get(exe, 0.0)
+                                             + cpu_seconds(proc.pid))
             proc.send_signal(signal.SIGINT)
             try:
                 proc.wait(timeout)

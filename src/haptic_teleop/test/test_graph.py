@@ -14,6 +14,7 @@ from haptic_teleop.graph import (
     GraphError,
     GraphTimeout,
     StartLog,
+    cpu_seconds,
     node_preexec,
     rt_permitted,
     set_process_priority,
@@ -166,3 +167,28 @@ def test_a_wait_that_runs_out_is_a_timeout_and_a_dead_node_is_not():
     with pytest.raises(GraphError, match='exited') as raised:
         Graph.wait(dead, lambda: False, 10.0, 'the answer')
     assert not isinstance(raised.value, GraphTimeout)
+
+
+def test_the_graph_counts_the_cpu_of_the_processes_it_stopped_too():
+    from types import SimpleNamespace
+
+    busy = subprocess.Popen([sys.executable, '-c', textwrap.dedent("""
+        import time
+        end = time.process_time() + 0.3
+        while time.process_time() < end:
+            pass
+        time.sleep(60)
+        """)])
+    try:
+        deadline = time.monotonic() + 30.0
+        while cpu_seconds(busy.pid) < 0.3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        graph = SimpleNamespace(procs={'busy_node': busy}, _cpu_of_stopped={})
+        running = Graph.cpu_seconds(graph)['busy_node']
+        assert running >= 0.3
+        Graph.stop(graph, 'busy_node')
+        assert busy.poll() is not None and not graph.procs
+        assert Graph.cpu_seconds(graph)['busy_node'] >= running
+    finally:
+        busy.kill()
+        busy.wait()

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import json
 import os
 from pathlib import Path
+import resource
 import shutil
 import sys
 import threading
@@ -444,9 +445,11 @@ class Experiment:
 
         attempt = 1
         while True:
+            mark = self.cpu_mark()
             try:
                 return trial()
             except (TrialLost, GraphTimeout) as error:
+                load = describe_load(self.cores_since(mark))
                 try:
                     self.graph.trigger('/skill_learner/stop')  # succeeds when none runs
                     # Not a trigger: the recording may already be stopped ('not recording').
@@ -460,10 +463,27 @@ class Experiment:
                     raise
                 pause = min(RETRY_PAUSE_S * 2.0 ** (attempt - 1), RETRY_PAUSE_MAX_S)
                 attempt += 1
-                note = f'{what}: {error}{said}; attempt {attempt} of {SKILL_ATTEMPTS}'
+                note = (f'{what}: {error}{said}; {load}; attempt {attempt} of '
+                        f'{SKILL_ATTEMPTS}')
                 self.report['notes'].append(note)
                 self.progress.say(f'{note}, in {pause:g} s')
                 time.sleep(pause)
+
+    def cpu_mark(self) -> tuple[float, dict[str, float]]:
+        """Now and the CPU seconds each node of the graph and this runner have used so far."""
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        return time.monotonic(), {**self.graph.cpu_seconds(),
+                                  RUNNER: usage.ru_utime + usage.ru_stime}
+
+    def cores_since(self, mark: tuple[float, dict[str, float]]) -> dict[str, float]:
+        """Cores each process used on average since ``mark`` (:meth:`cpu_mark`), most first."""
+        began, before = mark
+        now, after = self.cpu_mark()
+        wall = max(now - began, 1e-6)
+        cores = {exe.removesuffix('_node'): round((used - before.get(exe, 0.0)) / wall, 2)
+                 for exe, used in after.items()}
+        return dict(sorted(((exe, c) for exe, c in cores.items() if c > 0.0),
+                           key=lambda item: -item[1]))
 
     def stop_device(self) -> str:
         """Stop the novice's device (a lost trial's; the next starts a fresh one); says nothing."""
@@ -618,6 +638,7 @@ class Experiment:
         """
         from std_srvs.srv import Trigger
 
+        mark = self.cpu_mark()
         if fresh:
             self.start_novice_device(letter)
         if learner is not None:
@@ -685,11 +706,12 @@ class Experiment:
         if target is not None:
             self.save(letter, f'{role}_target', target)
         written = self.save(letter, role, poses)
+        cores = self.cores_since(mark)
         scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),
-                  'learned': bool(ended['learned'])}
+                  'learned': bool(ended['learned']), 'cpu_cores': cores}
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
-                          f"{100 * scores['lcss_5']:.1f} % (5 %)")
+                          f"{100 * scores['lcss_5']:.1f} % (5 %); {describe_load(cores)}")
         return scores
 
     def run_novice(self, letter: str, expert: Path, start: np.ndarray, limit: float
@@ -866,6 +888,13 @@ class Experiment:
             return
         self.progress.say(f'wrote the partial report (letters {", ".join(self.report["letters"])})'
                           f' in {written[1]}')
+
+
+def describe_load(cores: dict[str, float]) -> str:
+    """Say how many of the machine's cores the graph used, and its three busiest processes."""
+    busiest = ', '.join(f'{exe} {used:.2f}' for exe, used in list(cores.items())[:3])
+    return (f'the graph used {sum(cores.values()):.2f} of {os.cpu_count()} cores'
+            + (f' ({busiest})' if busiest else ''))
 
 
 def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_permitted

@@ -2,6 +2,8 @@
 
 import itertools
 import json
+import os
+import re
 import subprocess
 import sys
 
@@ -78,6 +80,9 @@ def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
     logs = {p.name for p in (tmp_path / 'out' / 'logs').iterdir()}
     assert {'arm_sim_node.log', 'skill_learner_node.log'} <= logs
 
+#: What a lost trial's note says of the machine's load (what the runner's own CPU makes vary).
+LOAD = re.compile(r'; the graph used [0-9.]+ of [0-9]+ cores( \([^)]*\))?')
+
 
 class StubGraph:
     """Records the calls an Experiment makes to run and to clean up a lost trial."""
@@ -96,6 +101,9 @@ class StubGraph:
 
     def set_params(self, node: str, params: dict):
         self.calls.append(('set_params', node))
+
+    def cpu_seconds(self) -> dict[str, float]:
+        return {}
 
 
 def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
@@ -124,13 +132,15 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
     assert run.graph.calls == [('trigger', '/skill_learner/stop'), ('call', '/bag_recorder/stop'),
                                ('stop', 'omni_device_node')] * 2
     notes = run.report['notes'][-2:]
-    assert '1.20 s after the writing onset; attempt 2 of' in notes[0]
-    assert notes[1].endswith(f'stale arm status; attempt 3 of {SKILL_ATTEMPTS}')
+    # each note says how loaded the machine was meanwhile
+    assert re.search(r'1.20 s after the writing onset; the graph used [0-9.]+ of \d+ cores'
+                     r'.*; attempt 2 of', notes[0])
+    assert LOAD.sub('', notes[1]).endswith(f'stale arm status; attempt 3 of {SKILL_ATTEMPTS}')
 
     # a recording that lost messages of a 100 Hz stream (an overloaded machine)
     outcomes.extend([MessagesLost('3_novice_guided_svr holds /skill/target at 34 Hz'), 'again'])
     assert run.retrying("'3' novice_guided_svr", trial) == 'again'
-    assert f'at 34 Hz; attempt 2 of {SKILL_ATTEMPTS}' in run.report['notes'][-1]
+    assert f'at 34 Hz; attempt 2 of {SKILL_ATTEMPTS}' in LOAD.sub('', run.report['notes'][-1])
 
     def always_late():
         raise RecordingLate('late')
@@ -149,8 +159,8 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
     assert run.retrying("'3' novice_unguided", trial) == 'answered'
     assert run.graph.calls == [('trigger', '/skill_learner/stop'), ('call', '/bag_recorder/stop'),
                                ('stop', 'omni_device_node')]
-    assert run.report['notes'][-1].endswith(
-        f'/bag_recorder/set_parameters; attempt 2 of {SKILL_ATTEMPTS}')
+    assert re.search(f'/bag_recorder/set_parameters; .*; attempt 2 of {SKILL_ATTEMPTS}$',
+                     run.report['notes'][-1])
     with pytest.raises(GraphError, match='exited'):
         run.retrying("'3' novice_unguided", trial)
     assert outcomes == ['never']
@@ -213,7 +223,7 @@ def test_a_lost_trial_of_a_training_session_is_forgotten_and_repeated_alone(tmp_
     fresh = [('stop', 'omni_device_node'), ('start', '3', 0.5)]
     assert device.calls == [('set_params', 'guidance'), fresh[1]] + forget + fresh \
         + forget * 3 + [('stop', 'omni_device_node')]
-    notes = [note for note in run.report['notes'] if 'attempt' in note]
+    notes = [LOAD.sub('', note) for note in run.report['notes'] if 'attempt' in note]
     assert notes == [
         "'3' novice_training_1_guided: /skill/target at 34 Hz; a fresh novice repeats it; "
         'attempt 2 of 8',
@@ -424,3 +434,22 @@ def test_the_runner_hears_the_arm_pose_only_while_it_moves_the_arm(monkeypatch):
     assert arm.commands[-1] == (0.0, 0.0, 0.0)  # the arm is left with a halt
     assert arm.pose_subscribers() == 0
     assert len(arm.subscriptions) == len(Topics.STATE_TOPICS)
+
+
+def test_a_trial_says_how_many_cores_each_node_used_meanwhile(tmp_path, monkeypatch):
+    from lcss_eval import experiment
+    from lcss_eval.experiment import describe_load
+
+    run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path)]))
+    used = {'omni_device_node': 1.0, 'guidance_node': 2.0}
+    run.graph = type('LoadedGraph', (), {'cpu_seconds': lambda self: dict(used)})()
+    monkeypatch.setattr(experiment.time, 'monotonic', lambda: 100.0)
+    mark = run.cpu_mark()
+    used.update(omni_device_node=2.5, guidance_node=3.0, skill_learner_node=0.4)
+    monkeypatch.setattr(experiment.time, 'monotonic', lambda: 102.0)
+    # the runner's own microseconds round to nothing and are left out, as an idle node is
+    cores = run.cores_since(mark)
+    assert cores == {'omni_device': 0.75, 'guidance': 0.5, 'skill_learner': 0.2}
+    assert describe_load(cores) == (f'the graph used 1.45 of {os.cpu_count()} cores '
+                                    '(omni_device 0.75, guidance 0.50, skill_learner 0.20)')
+    assert describe_load({}) == f'the graph used 0.00 of {os.cpu_count()} cores'
