@@ -96,9 +96,37 @@ def set_process_priority(pid: int, priority: int, name: str = '') -> None:
 
 
 def cpu_seconds(pid: int) -> float:
-    """User + system CPU seconds of a running process (from /proc/<pid>/stat)."""
+    """User + system CPU seconds of a process not yet reaped (from /proc/<pid>/stat).
+
+    Its own threads count, its child processes do not.
+    """
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+class CpuLedger:
+    """CPU seconds per executable of the processes a graph ran, the stopped ones' included."""
+
+    def __init__(self) -> None:
+        self._stopped: dict[str, float] = {}
+
+    def stopping(self, exe: str, proc: subprocess.Popen) -> None:
+        """Book what ``proc`` used until now, before it is signalled and reaped."""
+        with suppress(OSError):  # gone already
+            self._stopped[exe] = self._stopped.get(exe, 0.0) + cpu_seconds(proc.pid)
+
+    def totals(self, running: dict[str, subprocess.Popen]) -> dict[str, float]:
+        """CPU seconds per executable: the stopped processes' plus the ``running`` ones' now.
+
+        A process already reaped (``check_alive`` found it dead) is left out: its pid may be
+        another process's by now.
+        """
+        used = dict(self._stopped)
+        for exe, proc in running.items():
+            if proc.returncode is None:
+                with suppress(OSError):  # it exited a moment ago
+                    used[exe] = used.get(exe, 0.0) + cpu_seconds(proc.pid)
+        return used
 
 
 def claim_domain() -> tuple[int, TextIO]:
@@ -208,7 +236,7 @@ class Graph:
                                                     'ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                     'AMENT_PREFIX_PATH')})
         self.procs: dict[str, subprocess.Popen] = {}
-        self._cpu_of_stopped: dict[str, float] = {}
+        self._cpu = CpuLedger()
         self._clients: dict[tuple, Any] = {}
         self._settled: dict[tuple, float] = {}
         self._starts = StartLog()
@@ -246,11 +274,7 @@ class Graph:
 
     def cpu_seconds(self) -> dict[str, float]:
         """CPU seconds each executable has used so far, its stopped processes' included."""
-        used = dict(self._cpu_of_stopped)
-        for exe, proc in self.procs.items():
-            with suppress(OSError):  # it exited a moment ago: check_alive reports it
-                used[exe] = used.get(exe, 0.0) + cpu_seconds(proc.pid)
-        return used
+        return self._cpu.totals(self.procs)
 
     def set_priority(self, exe: str, priority: int) -> None:
         """Run the started process ``exe`` under SCHED_FIFO ``priority`` from now (0: normal).
@@ -283,10 +307,9 @@ class Graph:
         proc = self.procs.pop(exe, None)
         if proc is None:
             return None
+        if proc.returncode is None:  # not reaped: what it used until its shutdown counts
+            self._cpu.stopping(exe, proc)
         if proc.poll() is None:
-            with suppress(OSError):  # what its shutdown takes is left out
-                self._cpu_of_stopped[exe] = (self._cpu_of_stopped.get(exe, 0.0)
-                                             + cpu_seconds(proc.pid))
             proc.send_signal(signal.SIGINT)
             try:
                 proc.wait(timeout)

@@ -10,6 +10,7 @@ import time
 import pytest
 
 from haptic_teleop.graph import (
+    CpuLedger,
     Graph,
     GraphError,
     GraphTimeout,
@@ -169,26 +170,41 @@ def test_a_wait_that_runs_out_is_a_timeout_and_a_dead_node_is_not():
     assert not isinstance(raised.value, GraphTimeout)
 
 
-def test_the_graph_counts_the_cpu_of_the_processes_it_stopped_too():
-    from types import SimpleNamespace
+#: A child that spends 0.3 s of CPU, then sleeps.
+BUSY = textwrap.dedent("""
+    import time
+    end = time.process_time() + 0.3
+    while time.process_time() < end:
+        pass
+    time.sleep(60)
+    """)
 
-    busy = subprocess.Popen([sys.executable, '-c', textwrap.dedent("""
-        import time
-        end = time.process_time() + 0.3
-        while time.process_time() < end:
-            pass
-        time.sleep(60)
-        """)])
+
+def _busy_process() -> subprocess.Popen:
+    """Start a :data:`BUSY` child; return it once it has spent its 0.3 s of CPU."""
+    child = subprocess.Popen([sys.executable, '-c', BUSY])
+    deadline = time.monotonic() + 30.0
+    while cpu_seconds(child.pid) < 0.3 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return child
+
+
+def test_the_cpu_of_a_stopped_process_adds_to_its_successor_under_the_same_name():
+    ledger = CpuLedger()
+    first = _busy_process()
+    second = None
     try:
-        deadline = time.monotonic() + 30.0
-        while cpu_seconds(busy.pid) < 0.3 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        graph = SimpleNamespace(procs={'busy_node': busy}, _cpu_of_stopped={})
-        running = Graph.cpu_seconds(graph)['busy_node']
-        assert running >= 0.3
-        Graph.stop(graph, 'busy_node')
-        assert busy.poll() is not None and not graph.procs
-        assert Graph.cpu_seconds(graph)['busy_node'] >= running
+        spent = ledger.totals({'busy_node': first})['busy_node']
+        assert spent >= 0.3
+        ledger.stopping('busy_node', first)
+        first.kill()
+        first.wait()  # reaped: a ledger that read it now would fail or read another pid
+        booked = ledger.totals({'busy_node': first})['busy_node']
+        assert spent <= booked < spent + 0.1
+        second = _busy_process()
+        assert ledger.totals({'busy_node': second})['busy_node'] >= booked + 0.3
     finally:
-        busy.kill()
-        busy.wait()
+        for child in (first, second):
+            if child is not None:
+                child.kill()
+                child.wait()

@@ -18,6 +18,7 @@ what it finished is still written, marked incomplete (:meth:`Experiment.write_pa
 from __future__ import annotations
 
 import argparse
+from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
@@ -304,34 +305,34 @@ class Topics:
         """Drive the arm to ``target`` (arm_base) with a proportional /arm/cmd_vel stream."""
         from geometry_msgs.msg import PoseStamped
 
-        poses: list[np.ndarray] = []
+        poses: deque[np.ndarray] = deque(maxlen=1)  # the spin thread appends, this reads
 
         def on_pose(msg) -> None:
             p = msg.pose.position
             poses.append(np.array([p.x, p.y, p.z]))
 
+        msg = self._twist_type()
+        msg.header.frame_id = 'arm_base'
         with self._subscribed(PoseStamped, '/arm/ee_pose', on_pose):
-            self.graph.wait(lambda: bool(poses), 30.0, 'the first /arm/ee_pose')
-            deadline = time.monotonic() + timeout
-            msg = self._twist_type()
-            msg.header.frame_id = 'arm_base'
-            while True:
-                self.graph.check_alive()
-                pose = poses[-1]
-                del poses[:-1]
-                error = np.asarray(target) - pose
-                if np.linalg.norm(error) < MOVE_TOL:
-                    break
-                if time.monotonic() > deadline:
-                    raise GraphTimeout(f'arm did not reach {np.round(target, 4).tolist()} '
-                                       f'(at {np.round(pose, 4).tolist()})')
-                vel = MOVE_GAIN * error
-                speed = np.linalg.norm(vel)
-                if speed > MOVE_SPEED:
-                    vel *= MOVE_SPEED / speed
-                self._publish(vel, msg)
-                time.sleep(0.01)
-            self._publish(np.zeros(3), msg)
+            try:
+                self.graph.wait(lambda: bool(poses), 30.0, 'the first /arm/ee_pose')
+                deadline = time.monotonic() + timeout
+                while True:
+                    self.graph.check_alive()
+                    error = np.asarray(target) - poses[-1]
+                    if np.linalg.norm(error) < MOVE_TOL:
+                        break
+                    if time.monotonic() > deadline:
+                        raise GraphTimeout(f'arm did not reach {np.round(target, 4).tolist()} '
+                                           f'(at {np.round(poses[-1], 4).tolist()})')
+                    vel = MOVE_GAIN * error
+                    speed = np.linalg.norm(vel)
+                    if speed > MOVE_SPEED:
+                        vel *= MOVE_SPEED / speed
+                    self._publish(vel, msg)
+                    time.sleep(0.01)
+            finally:
+                self._publish(np.zeros(3), msg)  # halted, reached or not
 
     def _publish(self, vel: np.ndarray, msg) -> None:
         msg.header.stamp = self.graph.node.get_clock().now().to_msg()
@@ -449,7 +450,7 @@ class Experiment:
             try:
                 return trial()
             except (TrialLost, GraphTimeout) as error:
-                load = describe_load(self.cores_since(mark))
+                load = self.load_since(mark).describe()
                 try:
                     self.graph.trigger('/skill_learner/stop')  # succeeds when none runs
                     # Not a trigger: the recording may already be stopped ('not recording').
@@ -475,15 +476,10 @@ class Experiment:
         return time.monotonic(), {**self.graph.cpu_seconds(),
                                   RUNNER: usage.ru_utime + usage.ru_stime}
 
-    def cores_since(self, mark: tuple[float, dict[str, float]]) -> dict[str, float]:
-        """Cores each process used on average since ``mark`` (:meth:`cpu_mark`), most first."""
-        began, before = mark
+    def load_since(self, mark: tuple[float, dict[str, float]]) -> Load:
+        """Measure the load of the graph and this runner since ``mark`` (:meth:`cpu_mark`)."""
         now, after = self.cpu_mark()
-        wall = max(now - began, 1e-6)
-        cores = {exe.removesuffix('_node'): round((used - before.get(exe, 0.0)) / wall, 2)
-                 for exe, used in after.items()}
-        return dict(sorted(((exe, c) for exe, c in cores.items() if c > 0.0),
-                           key=lambda item: -item[1]))
+        return load_between(mark[1], after, now - mark[0])
 
     def stop_device(self) -> str:
         """Stop the novice's device (a lost trial's; the next starts a fresh one); says nothing."""
@@ -638,7 +634,6 @@ class Experiment:
         """
         from std_srvs.srv import Trigger
 
-        mark = self.cpu_mark()
         if fresh:
             self.start_novice_device(letter)
         if learner is not None:
@@ -648,6 +643,7 @@ class Experiment:
             self.graph.client(Trigger, '/skill_learner/start')
         bag = self.record(f'{letter}_{role}')
         seq, _ = self.topics.state('/omni/state')
+        mark = self.cpu_mark()
         hand = self.graph.trigger('/omni_device/start')
         # The hand's writing starts after its reach and rest, on the device's clock.
         onset = float(hand['started_at']) + float(hand['writing_onset'])
@@ -671,6 +667,7 @@ class Experiment:
             run = self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
         ended = self.graph.trigger('/omni_device/stop')
+        load = self.load_since(mark)
         self.graph.trigger('/bag_recorder/stop')
         if fresh:
             self.graph.stop('omni_device_node')
@@ -706,12 +703,12 @@ class Experiment:
         if target is not None:
             self.save(letter, f'{role}_target', target)
         written = self.save(letter, role, poses)
-        cores = self.cores_since(mark)
         scores = {**self.evaluate(expert, written),
                   **timing, 'trials_learned': int(hand['trials_learned']),
-                  'learned': bool(ended['learned']), 'cpu_cores': cores}
+                  'learned': bool(ended['learned']), 'cpu_cores': load.cores,
+                  'cpu_window_s': round(load.seconds, 2)}
         self.progress.say(f"'{letter}' {role.replace('_', ' ')}: LCSS "
-                          f"{100 * scores['lcss_5']:.1f} % (5 %); {describe_load(cores)}")
+                          f"{100 * scores['lcss_5']:.1f} % (5 %); {load.describe()}")
         return scores
 
     def run_novice(self, letter: str, expert: Path, start: np.ndarray, limit: float
@@ -890,11 +887,31 @@ class Experiment:
                           f' in {written[1]}')
 
 
-def describe_load(cores: dict[str, float]) -> str:
-    """Say how many of the machine's cores the graph used, and its three busiest processes."""
-    busiest = ', '.join(f'{exe} {used:.2f}' for exe, used in list(cores.items())[:3])
-    return (f'the graph used {sum(cores.values()):.2f} of {os.cpu_count()} cores'
-            + (f' ({busiest})' if busiest else ''))
+class Load(NamedTuple):
+    """Cores each process used on average over ``seconds``, most first (idle ones left out)."""
+
+    seconds: float
+    cores: dict[str, float]
+
+    def describe(self) -> str:
+        """Say how many of the usable cores the graph used, and its three busiest processes."""
+        busiest = ', '.join(f'{exe} {used:.2f}' for exe, used in list(self.cores.items())[:3])
+        return (f'the graph used {sum(self.cores.values()):.2f} of '
+                f'{len(os.sched_getaffinity(0))} cores over {self.seconds:.1f} s'
+                + (f' ({busiest})' if busiest else ''))
+
+
+def load_between(before: dict[str, float], after: dict[str, float], seconds: float) -> Load:
+    """Turn the CPU seconds per process ``before`` and ``after`` ``seconds`` into a Load.
+
+    Each process's cores are rounded to 0.01; a process that was started meanwhile counts from
+    zero, an executable's ``_node`` suffix is dropped.
+    """
+    wall = max(seconds, 1e-6)
+    cores = {exe.removesuffix('_node'): round((used - before.get(exe, 0.0)) / wall, 2)
+             for exe, used in after.items()}
+    return Load(seconds, dict(sorted(((exe, c) for exe, c in cores.items() if c > 0.0),
+                                     key=lambda item: -item[1])))
 
 
 def haptic_loop_priority(requested: int, permitted: Callable[[int], bool] = rt_permitted

@@ -22,6 +22,9 @@ from lcss_eval.experiment import (
     timing_params,
 )
 
+#: What a lost trial's note says of the machine's load (what the runner's own CPU makes vary).
+LOAD = re.compile(r'; the graph used [0-9.]+ of [0-9]+ cores over [0-9.]+ s( \([^)]*\))?')
+
 
 def test_arguments_and_parameter_rendering():
     args = parse_args(['--letters', '3', 'b', '--learners', 'svr', '--quick'])
@@ -80,9 +83,6 @@ def test_missing_demo_bags_fail_the_replay_stage(tmp_path):
     logs = {p.name for p in (tmp_path / 'out' / 'logs').iterdir()}
     assert {'arm_sim_node.log', 'skill_learner_node.log'} <= logs
 
-#: What a lost trial's note says of the machine's load (what the runner's own CPU makes vary).
-LOAD = re.compile(r'; the graph used [0-9.]+ of [0-9]+ cores( \([^)]*\))?')
-
 
 class StubGraph:
     """Records the calls an Experiment makes to run and to clean up a lost trial."""
@@ -133,7 +133,7 @@ def test_a_lost_trial_is_cleaned_up_noted_and_repeated(tmp_path, monkeypatch):
                                ('stop', 'omni_device_node')] * 2
     notes = run.report['notes'][-2:]
     # each note says how loaded the machine was meanwhile
-    assert re.search(r'1.20 s after the writing onset; the graph used [0-9.]+ of \d+ cores'
+    assert re.search(r'1\.20 s after the writing onset; the graph used [0-9.]+ of \d+ cores'
                      r'.*; attempt 2 of', notes[0])
     assert LOAD.sub('', notes[1]).endswith(f'stale arm status; attempt 3 of {SKILL_ATTEMPTS}')
 
@@ -434,22 +434,45 @@ def test_the_runner_hears_the_arm_pose_only_while_it_moves_the_arm(monkeypatch):
     assert arm.commands[-1] == (0.0, 0.0, 0.0)  # the arm is left with a halt
     assert arm.pose_subscribers() == 0
     assert len(arm.subscriptions) == len(Topics.STATE_TOPICS)
+    # an arm that cannot get there: the runner gives up, halts it and stops listening
+    arm.commands.clear()
+    with pytest.raises(GraphTimeout, match='arm did not reach'):
+        topics.move_to(np.array([0.5, 0.0, 0.04]), timeout=0.0)
+    assert arm.commands[-1] == (0.0, 0.0, 0.0)
+    assert arm.pose_subscribers() == 0
 
 
-def test_a_trial_says_how_many_cores_each_node_used_meanwhile(tmp_path, monkeypatch):
+def test_a_load_is_the_cores_each_process_used_busiest_first():
+    from lcss_eval.experiment import load_between
+
+    before = {'omni_device_node': 1.0, 'guidance_node': 2.0, 'bag_recorder_node': 0.5}
+    after = {'omni_device_node': 2.5, 'guidance_node': 3.0, 'bag_recorder_node': 0.5,
+             'skill_learner_node': 0.4}  # started meanwhile
+    load = load_between(before, after, 2.0)
+    assert load.cores == {'omni_device': 0.75, 'guidance': 0.5, 'skill_learner': 0.2}
+    assert list(load.cores) == ['omni_device', 'guidance', 'skill_learner']
+    cpus = len(os.sched_getaffinity(0))
+    assert load.describe() == (f'the graph used 1.45 of {cpus} cores over 2.0 s '
+                               '(omni_device 0.75, guidance 0.50, skill_learner 0.20)')
+    assert load_between(after, after, 1.0).describe() == (f'the graph used 0.00 of {cpus} '
+                                                          'cores over 1.0 s')
+
+
+def test_the_runner_measures_the_nodes_and_itself(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
     from lcss_eval import experiment
-    from lcss_eval.experiment import describe_load
 
     run = Experiment(parse_args(['--letters', '3', '--out', str(tmp_path)]))
-    used = {'omni_device_node': 1.0, 'guidance_node': 2.0}
+    used = {'guidance_node': 2.0}
     run.graph = type('LoadedGraph', (), {'cpu_seconds': lambda self: dict(used)})()
-    monkeypatch.setattr(experiment.time, 'monotonic', lambda: 100.0)
+    runner = SimpleNamespace(ru_utime=3.0, ru_stime=1.0)
+    monkeypatch.setattr(experiment.resource, 'getrusage', lambda who: runner)
+    clock = iter([100.0, 104.0])
+    monkeypatch.setattr(experiment.time, 'monotonic', lambda: next(clock))
     mark = run.cpu_mark()
-    used.update(omni_device_node=2.5, guidance_node=3.0, skill_learner_node=0.4)
-    monkeypatch.setattr(experiment.time, 'monotonic', lambda: 102.0)
-    # the runner's own microseconds round to nothing and are left out, as an idle node is
-    cores = run.cores_since(mark)
-    assert cores == {'omni_device': 0.75, 'guidance': 0.5, 'skill_learner': 0.2}
-    assert describe_load(cores) == (f'the graph used 1.45 of {os.cpu_count()} cores '
-                                    '(omni_device 0.75, guidance 0.50, skill_learner 0.20)')
-    assert describe_load({}) == f'the graph used 0.00 of {os.cpu_count()} cores'
+    used['guidance_node'] = 4.0
+    runner.ru_utime = 3.4
+    load = run.load_since(mark)
+    assert load.seconds == 4.0
+    assert load.cores == {'guidance': 0.5, 'skill_experiment': 0.1}
