@@ -3,7 +3,9 @@
 Service ~/evaluate (std_srvs/Trigger) reads its inputs from parameters at call time:
 ``expert_bag`` and ``candidate_bag`` (paths inside ``data_root``; bags or .npz files) and
 ``live``. With ``live`` true, the candidate is what arrived on ``trajectory_topic`` since the
-last ~/clear (or since start). The response message is the JSON of
+last ~/clear (or since ``live`` was set). The node subscribes to that topic only while ``live``
+is true: a 100 Hz stream costs its executor, and the stream's publisher, in every trial of a
+run that never scores live. The response message is the JSON of
 :func:`lcss_eval.metrics.score` plus sample counts; success=false carries the reason.
 """
 
@@ -41,17 +43,36 @@ class EvaluatorNode(Node):
                               'Score the live trajectory topic instead of candidate_bag.')
         ros_util.declare_choice(self, 'resample', 'time', RESAMPLE_MODES,
                                 'Resampling before scoring (see lcss_eval.metrics).')
-        topic = ros_util.declare_str(self, 'trajectory_topic', '/arm/ee_pose',
-                                     'Live PoseStamped topic scored when live is true.')
+        ros_util.declare_str(self, 'trajectory_topic', '/arm/ee_pose',
+                             'Live PoseStamped topic scored when live is true (read when '
+                             'live is set).')
         max_samples = ros_util.declare_int(self, 'live_max_samples', 60000, 100, 1000000,
                                            'Live samples kept (oldest dropped first).')
         self._live = SampleRing(max_samples)
-        self.create_subscription(PoseStamped, topic, self._on_pose, ros_util.STREAM_QOS)
+        self._live_sub = None
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._listen(self.get_parameter('live').value)
         self.create_service(Trigger, '~/evaluate', self._on_evaluate)
         self.create_service(Trigger, '~/clear', self._on_clear)
         # run_node handles SIGINT in Python, which runs only when the executor wakes up:
         # without any timer an idle node would never notice the signal
         self.create_timer(WAKE_PERIOD_S, lambda: None)
+
+    def _on_parameters_set(self, params) -> None:
+        for param in params:
+            if param.name == 'live':
+                self._listen(bool(param.value))
+
+    def _listen(self, live: bool) -> None:
+        """Subscribe to ``trajectory_topic`` afresh as ``live`` turns on, unsubscribe as off."""
+        if live and self._live_sub is None:
+            self._live.clear()
+            self._live_sub = self.create_subscription(
+                PoseStamped, self.get_parameter('trajectory_topic').value, self._on_pose,
+                ros_util.STREAM_QOS)
+        elif not live and self._live_sub is not None:
+            self.destroy_subscription(self._live_sub)
+            self._live_sub = None
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position

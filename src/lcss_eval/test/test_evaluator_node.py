@@ -44,10 +44,13 @@ def test_evaluate_files_live_topic_and_bad_paths(ros_graph, tmp_path):
     reply = ros_graph.call('/lcss_evaluator/evaluate', Trigger)
     assert not reply.success and 'outside the data root' in reply.message
 
-    # live: stream the expert's own path on /arm/ee_pose, restamped on a 100 Hz clock
+    # live: stream the expert's own path on /arm/ee_pose, restamped on a 100 Hz clock; the
+    # node listens only while live is set
     publisher = ros_graph.node.create_publisher(PoseStamped, '/arm/ee_pose', STREAM_QOS)
-    ros_graph.wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'subscriber')
+    time.sleep(2.0)  # time to discover a subscription, were there one
+    assert publisher.get_subscription_count() == 0
     set_params(ros_graph, live=True)
+    ros_graph.wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'subscriber')
     assert ros_graph.call('/lcss_evaluator/clear', Trigger).success
     t, xyz = letter()
     base = ros_graph.node.get_clock().now().nanoseconds
@@ -65,4 +68,7 @@ def test_evaluate_files_live_topic_and_bad_paths(ros_graph, tmp_path):
     assert live['n_candidate'] >= 295
     assert live['lcss_5'] > 0.97
     assert live['frechet'] < 5e-4
+    set_params(ros_graph, live=False)
+    ros_graph.wait_until(lambda: publisher.get_subscription_count() == 0, 30,
+                         'the subscription to go when live is off')
     assert ros_graph.processes[0].alive()
