@@ -111,9 +111,13 @@ class CpuLedger:
         self._stopped: dict[str, float] = {}
 
     def stopping(self, exe: str, proc: subprocess.Popen) -> None:
-        """Book what ``proc`` used until now, before it is signalled and reaped."""
-        with suppress(OSError):  # gone already
-            self._stopped[exe] = self._stopped.get(exe, 0.0) + cpu_seconds(proc.pid)
+        """Book what ``proc`` used until now, before it is signalled and reaped.
+
+        A process already reaped is not booked, as in :meth:`totals`.
+        """
+        if proc.returncode is None:
+            with suppress(OSError):  # gone already
+                self._stopped[exe] = self._stopped.get(exe, 0.0) + cpu_seconds(proc.pid)
 
     def totals(self, running: dict[str, subprocess.Popen]) -> dict[str, float]:
         """CPU seconds per executable: the stopped processes' plus the ``running`` ones' now.
@@ -307,8 +311,7 @@ class Graph:
         proc = self.procs.pop(exe, None)
         if proc is None:
             return None
-        if proc.returncode is None:  # not reaped: what it used until its shutdown counts
-            self._cpu.stopping(exe, proc)
+        self._cpu.stopping(exe, proc)  # what it used until its shutdown counts
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
             try:

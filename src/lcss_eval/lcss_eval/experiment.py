@@ -155,6 +155,8 @@ MOVE_GAIN, MOVE_SPEED, MOVE_TOL = 4.0, 0.08, 0.0002
 
 #: What a trial returns (its scores).
 Scores = TypeVar('Scores')
+#: A moment (time.monotonic()) and the CPU seconds each process had used by then.
+CpuMark = tuple[float, dict[str, float]]
 
 
 class StageError(RuntimeError):
@@ -470,13 +472,13 @@ class Experiment:
                 self.progress.say(f'{note}, in {pause:g} s')
                 time.sleep(pause)
 
-    def cpu_mark(self) -> tuple[float, dict[str, float]]:
+    def cpu_mark(self) -> CpuMark:
         """Now and the CPU seconds each node of the graph and this runner have used so far."""
         usage = resource.getrusage(resource.RUSAGE_SELF)
         return time.monotonic(), {**self.graph.cpu_seconds(),
                                   RUNNER: usage.ru_utime + usage.ru_stime}
 
-    def load_since(self, mark: tuple[float, dict[str, float]]) -> Load:
+    def load_since(self, mark: CpuMark) -> Load:
         """Measure the load of the graph and this runner since ``mark`` (:meth:`cpu_mark`)."""
         now, after = self.cpu_mark()
         return load_between(mark[1], after, now - mark[0])
