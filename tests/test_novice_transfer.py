@@ -4,6 +4,11 @@ Default protocol of lcss_eval.metrics.score: per-axis threshold 5 % of the exper
 (floor 1 mm), time window 5 % of the length, normalised by the shorter sequence.
 """
 
+import importlib.util
+import json
+from pathlib import Path
+import sys
+
 import numpy as np
 import pytest
 
@@ -17,7 +22,9 @@ from guidance.novice_trial import (
 from guidance.renderer import ForceRenderer
 from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
+from haptic_teleop.workspace import default_map
 from lcss_eval.metrics import score
+from lcss_eval.trajectory_io import save_npz
 
 
 @pytest.mark.parametrize('text', ['3', 'b'])
@@ -68,3 +75,59 @@ def test_a_guided_trial_with_a_lead_out_holds_the_end_of_the_letter_at_rest(monk
     assert session['guided'][0].trajectory.duration == pytest.approx(held.duration, abs=1e-9)
     with pytest.raises(ValueError, match='lead_out'):
         run_trial(NoviceHand('b', 1), target, lead_out=-0.1)
+
+
+def test_a_late_force_reaches_the_stylus_late_and_a_writing_surface_holds_it_up(monkeypatch):
+    target = expert_trajectory('3', 1)
+    renderer_forces = []
+    tick = ForceRenderer.tick
+
+    def recorded(self, now, dt):
+        renderer_forces.append(tick(self, now, dt))
+        return renderer_forces[-1]
+
+    monkeypatch.setattr(ForceRenderer, 'tick', recorded)
+    late = run_trial(NoviceHand('3', 1), target, force_delay=7)
+    ticks = len(renderer_forces)
+    np.testing.assert_array_equal(late.force[:7], np.zeros((7, 3)))
+    np.testing.assert_array_equal(late.force[7:ticks], renderer_forces[:ticks - 7])
+    with pytest.raises(ValueError, match='force_delay'):
+        run_trial(NoviceHand('3', 1), target, force_delay=-1)
+    free = run_trial(NoviceHand('3', 1), target).trajectory
+    held = run_trial(NoviceHand('3', 1), target, writing_surface=True).trajectory
+    assert free.pos[:, 2].min() < -0.0004  # the novice presses the pen into the paper
+    assert held.pos[:, 2].min() == 0.0
+
+
+def test_the_guided_novice_oscillates_once_the_force_is_8_ms_late():
+    expert = expert_trajectory('3', 0)
+    target = expert_trajectory('3', 1)
+    guided = {delay: score(expert, run_trial(NoviceHand('3', 0), target,
+                                             force_delay=delay).trajectory)['lcss_5']
+              for delay in (2, 6, 8)}
+    assert guided[2] >= 0.90
+    assert guided[6] >= guided[2] - 0.02
+    assert guided[8] < 0.75
+
+
+def test_replay_guided_replays_a_saved_guided_trial(tmp_path, monkeypatch):
+    spec = importlib.util.spec_from_file_location(
+        'replay_guided', Path(__file__).parents[1] / 'scripts' / 'replay_guided.py')
+    replay_guided = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, 'replay_guided', replay_guided)  # its pool's workers
+    spec.loader.exec_module(replay_guided)
+    wmap = default_map()
+    saved = tmp_path / 'run' / 'trajectories'
+    for role, demo in (('expert', 0), ('novice_guided_nn_target', 1), ('novice_guided_nn', 0)):
+        path = expert_trajectory('3', demo, rate_hz=100.0)
+        save_npz(saved / f'3_{role}.npz', 1000.0 + path.t,
+                 np.array([wmap.to_robot(p) for p in path.pos]))
+    assert replay_guided.guided_trials([tmp_path / 'run']) == [(tmp_path / 'run', '3', 'nn')]
+    assert replay_guided.main([str(tmp_path / 'run'), '--force-delay', '2', '8',
+                               '--out', str(tmp_path / 'out')]) == 0
+    result = json.loads((tmp_path / 'out' / 'replay_guided.json').read_text())
+    assert result['recorded']['3 nn']['mean'] == 100.0  # the saved writing: the expert's own
+    assert result['replayed']['2 ms']['3 nn']['mean'] >= 90.0  # the novice led along it
+    assert result['replayed']['8 ms']['3 nn']['mean'] < 75.0
+    with pytest.raises(SystemExit):
+        replay_guided.main([str(tmp_path / 'run'), '--set', 'mode=off'])

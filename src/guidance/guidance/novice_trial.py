@@ -15,6 +15,7 @@ of omni_device's ``learning_rate``), and the next trial starts from it.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -24,6 +25,7 @@ from haptic_teleop.hands import ImpedanceHand, NoviceHand, NoviceLearning
 from haptic_teleop.handwriting import PEN_DOWN_Z
 from haptic_teleop.stylus import StylusSim
 from haptic_teleop.trajectory import Trajectory
+from haptic_teleop.workspace import default_map
 
 #: Servo and setpoint rates of the simulated loop (Hz).
 SERVO_RATE = 1000.0
@@ -82,7 +84,8 @@ class TrialRecord:
 
 def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
               config: RendererConfig = TRIAL_CONFIG, start: np.ndarray | None = None,
-              learning: NoviceLearning | None = None, lead_out: float = 0.0) -> TrialRecord:
+              learning: NoviceLearning | None = None, lead_out: float = 0.0,
+              force_delay: int = 0, writing_surface: bool = False) -> TrialRecord:
     """Simulate one trial: unguided if ``target`` is None, else guided along ``target``.
 
     The stylus starts at rest at ``start`` (default: the target's first point when guided,
@@ -90,14 +93,23 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     ``lead_out`` s more, in which the setpoints hold the target's end at rest (as
     skill_learner's ``lead_out``; 0, its default too: the trial ends with the target).
     ``learning`` (whose :meth:`~NoviceLearning.hand` ``hand`` is) feels the trial.
+    ``force_delay``: servo ticks between the renderer's force and the stylus feeling it (the
+    node graph's: its pose and force cross DDS, and the device takes the force at 500 Hz);
+    the record's force is the one the stylus felt. ``writing_surface``: the stylus cannot go
+    below the pen-down plane z = 0 (omni_device's ``writing_surface``, as in the main job).
     """
     if not 0.0 <= lead_out < np.inf:
         raise ValueError(f'lead_out must be finite and >= 0, got {lead_out}')
+    if force_delay < 0:
+        raise ValueError(f'force_delay must be >= 0 ticks, got {force_delay}')
     dt = 1.0 / SERVO_RATE
     if target is not None:
         target = target.shifted_to_zero().with_finite_velocity()
     first = hand.template.pos[0] if target is None else target.pos[0]
-    stylus = StylusSim(dt=dt, start=first if start is None else start,
+    floor = default_map().device_min.copy()
+    if writing_surface:
+        floor[2] = 0.0
+    stylus = StylusSim(dt=dt, start=first if start is None else start, box_min=floor,
                        force_limit=config.force_limit or 1e-9)
     renderer = ForceRenderer(config) if target is not None else None
     duration = hand.duration if target is None else target.duration + lead_out
@@ -113,6 +125,7 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
         index = np.minimum(np.round(t[::decimation] * target_rate).astype(int), len(target) - 1)
         held = t[::decimation] > target.duration
         setpoint_vel = np.where(held[:, None], 0.0, target.vel[index])
+    in_flight = deque([np.zeros(3)] * force_delay)
     for k in range(steps):
         now = t[k]
         device = np.zeros(3)
@@ -122,6 +135,9 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
                 renderer.update_setpoint(now, target.pos[i], setpoint_vel[k // decimation])
             renderer.update_device(now, stylus.pos, stylus.vel)
             device = renderer.tick(now, dt)
+            if force_delay:
+                in_flight.append(device)
+                device = in_flight.popleft()
         force[k] = device
         if learning is not None:
             learning.feel(now, stylus.pos, device)

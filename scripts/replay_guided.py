@@ -1,0 +1,168 @@
+"""Replay the main job's guided trials in the pure loop: the field's gains and delay, offline.
+
+A main job (``skill_experiment --out DIR``) saves each guided trial's guidance path, the
+skill's /skill/target as the recorder heard it (``DIR/trajectories/<letter>_<role>_target.npz``),
+beside the novice's writing and the expert's demo. This script guides the same novice
+(haptic_teleop.hands.NoviceHand, the main job's seed) along those recorded targets in
+guidance.novice_trial's closed loop (the guidance node's very servo computation, on the
+main job's writing surface), so a
+field's gains (``--set stiffness=900``: any guidance.renderer.RendererConfig field) can be
+asked of the skills the node graph learned without running it. ``--force-delay`` is how many
+milliseconds late the stylus feels the force, as over the graph's DDS hops (several values:
+one replay each). As in the node graph the skill's first target comes
+``lcss_eval.experiment.GUIDED_LEAD_IN_S`` before the hand's writing onset, and the writing
+scored is the stylus from its onset (LCSS 5 % against the run's expert).
+
+Prints per letter and learner the mean and lowest replayed LCSS beside the recorded ones,
+and writes replay_guided.json to ``--out``. On 76 guided trials of past main jobs the replay
+at 2 ms was within 0.4 points of the recorded mean on every letter and learner but the NN's
+'b' (docs/RESULTS.md, "The guided trials replayed").
+"""
+
+import argparse
+import dataclasses
+import json
+from multiprocessing import Pool
+from pathlib import Path
+import time
+
+import numpy as np
+
+from guidance.novice_trial import SERVO_RATE, SETPOINT_RATE, TRIAL_CONFIG, run_trial
+from guidance.renderer import RendererConfig
+from haptic_teleop.files import write_text_atomically
+from haptic_teleop.hands import NoviceHand
+from haptic_teleop.trajectory import Trajectory
+from haptic_teleop.workspace import default_map
+from lcss_eval.experiment import DEMOS, GUIDED_LEAD_IN_S, NOVICE_SEED
+from lcss_eval.metrics import score
+from lcss_eval.report import LEARNERS
+from lcss_eval.trajectory_io import load_trajectory
+
+
+def guided_trials(run_dirs: list[Path]) -> list[tuple[Path, str, str]]:
+    """Every (run directory, letter, learner) whose guided trial and target were saved."""
+    found = []
+    for run in run_dirs:
+        for letter in DEMOS:
+            for learner in LEARNERS:
+                saved = run / 'trajectories' / f'{letter}_novice_guided_{learner}'
+                if all(Path(f'{saved}{end}.npz').exists() for end in ('', '_target')) and \
+                        (run / 'trajectories' / f'{letter}_expert.npz').exists():
+                    found.append((run, letter, learner))
+    return found
+
+
+def device_target(t: np.ndarray, xyz: np.ndarray, hold: float) -> Trajectory:
+    """Return the recorded targets (arm frame) at 100 Hz in the device frame, after a ``hold``.
+
+    The recorder's stamps jitter: the path is interpolated onto the learner's 100 Hz clock.
+    """
+    wmap = default_map()
+    clock = np.arange(0.0, t[-1] - t[0] + 1e-9, 1.0 / SETPOINT_RATE)
+    robot = np.column_stack([np.interp(clock, t - t[0], xyz[:, axis]) for axis in range(3)])
+    device = np.array([wmap.to_device(point) for point in robot])
+    rest = int(round(max(hold, 0.0) * SETPOINT_RATE))
+    pos = np.vstack([np.repeat(device[:1], rest, axis=0), device])
+    times = np.arange(len(pos)) / SETPOINT_RATE
+    return Trajectory(times, pos, np.gradient(pos, times, axis=0))
+
+
+def replay(run: Path, letter: str, learner: str, config: RendererConfig,
+           force_delay_ms: float) -> float:
+    """LCSS 5 % (%) of the novice guided along the run's recorded targets of ``learner``."""
+    saved = run / 'trajectories'
+    expert = load_trajectory(saved / f'{letter}_expert.npz')
+    t, xyz = load_trajectory(saved / f'{letter}_novice_guided_{learner}_target.npz')
+    hand = NoviceHand(letter, NOVICE_SEED)
+    target = device_target(t, xyz, hand.writing_onset - GUIDED_LEAD_IN_S)
+    delay = int(round(force_delay_ms * 1e-3 * SERVO_RATE))
+    stylus = run_trial(hand, target, config, force_delay=delay, writing_surface=True).trajectory
+    writing = stylus.t >= hand.writing_onset
+    wmap = default_map()
+    robot = np.array([wmap.to_robot(point) for point in stylus.pos[writing]])
+    return 100.0 * score(expert, (stylus.t[writing], robot))['lcss_5']
+
+
+def recorded(run: Path, letter: str, learner: str) -> float:
+    """LCSS 5 % (%) of the run's own guided trial (as the main job scores it)."""
+    saved = run / 'trajectories'
+    return 100.0 * score(load_trajectory(saved / f'{letter}_expert.npz'),
+                         load_trajectory(saved / f'{letter}_novice_guided_{learner}.npz')
+                         )['lcss_5']
+
+
+def summary(scores: list[float]) -> dict:
+    """Count, mean and lowest of scores (%)."""
+    return {'n': len(scores), 'mean': round(float(np.mean(scores)), 1),
+            'min': round(float(np.min(scores)), 1)}
+
+
+def parse_setting(text: str) -> tuple[str, float]:
+    """``name=value`` of a numeric RendererConfig field (argparse type)."""
+    name, _, value = text.partition('=')
+    numeric = {f.name for f in dataclasses.fields(RendererConfig) if f.type in ('float', float)}
+    if name not in numeric:
+        raise argparse.ArgumentTypeError(f'{name!r} is not one of {sorted(numeric)}')
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: the value is not a number') from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line (see the module docstring)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('runs', nargs='+', type=Path, help='output directories of main jobs')
+    parser.add_argument('--set', dest='settings', nargs='*', type=parse_setting, default=[],
+                        metavar='NAME=VALUE', help='field parameters other than the main '
+                        "job's (guidance.novice_trial.TRIAL_CONFIG)")
+    parser.add_argument('--force-delay', nargs='+', type=float, default=[2.0], metavar='MS',
+                        help='milliseconds from the force to the stylus (default: 2)')
+    parser.add_argument('--out', type=Path, default=Path('out/replay'))
+    args = parser.parse_args(argv)
+    trials = guided_trials(args.runs)
+    if not trials:
+        parser.error('no saved guided trial with its target in the given directories')
+    config = dataclasses.replace(TRIAL_CONFIG, **dict(args.settings))
+    began = time.monotonic()
+    per_trial = [{'run': str(run), 'letter': letter, 'learner': learner,
+                  'recorded': round(recorded(run, letter, learner), 1), 'replayed': {}}
+                 for run, letter, learner in trials]
+    with Pool() as pool:  # one trial a process: each is a 1 kHz loop of several seconds
+        for delay in args.force_delay:
+            scores = pool.starmap(replay, [(run, letter, learner, config, delay)
+                                           for run, letter, learner in trials])
+            for entry, value in zip(per_trial, scores):
+                entry['replayed'][f'{delay:g} ms'] = round(value, 1)
+
+    def by_letter(value) -> dict:
+        groups = {}
+        for entry in per_trial:
+            groups.setdefault(f"{entry['letter']} {entry['learner']}", []).append(value(entry))
+        return {key: summary(scores) for key, scores in groups.items()}
+
+    result = {'settings': dict(args.settings), 'runs': [str(run) for run in args.runs],
+              'recorded': by_letter(lambda entry: entry['recorded']),
+              'replayed': {f'{delay:g} ms': by_letter(lambda entry, d=f'{delay:g} ms':
+                                                      entry['replayed'][d])
+                           for delay in args.force_delay},
+              'trials': per_trial}
+    result['seconds'] = round(time.monotonic() - began, 1)
+    print(f'{len(trials)} guided trials of {len(args.runs)} runs, field '
+          f'{dict(args.settings) or "of the main job"} ({result["seconds"]} s)')
+    print('letter learner   recorded mean / min   ' + '   '.join(
+        f'replayed at {delay} mean / min' for delay in result['replayed']))
+    for key, rec in result['recorded'].items():
+        cells = [f"{rep[key]['mean']:5.1f} / {rep[key]['min']:5.1f}"
+                 for rep in result['replayed'].values()]
+        print(f"{key:14s} n={rec['n']:2d}  {rec['mean']:5.1f} / {rec['min']:5.1f}       "
+              + '            '.join(cells))
+    path = args.out / 'replay_guided.json'
+    write_text_atomically(path, json.dumps(result, indent=2) + '\n')
+    print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
