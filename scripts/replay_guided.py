@@ -14,8 +14,8 @@ one replay each). As in the node graph the skill's first target comes
 scored is the stylus from its onset (LCSS 5 % against the run's expert).
 
 Prints per letter and learner the mean and lowest replayed LCSS beside the recorded ones,
-and writes replay_guided.json to ``--out``. On 76 guided trials of past main jobs the replay
-at 2 ms was within 0.4 points of the recorded mean on every letter and learner but the NN's
+and writes replay_guided.json to ``--out``. On 60 guided trials of 14 past main jobs the replay
+at 2 ms was within 0.7 points of the recorded mean on every letter and learner but the NN's
 'b' (docs/RESULTS.md, "The guided trials replayed").
 """
 

@@ -9,7 +9,9 @@ publishes on /omni/force (WrenchStamped, omni) at ``publish_rate`` (at most ``se
 from the servo tick that starts each period (:class:`guidance.servo.RateDivider`: skipped
 servo ticks lose no message).
 Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second, with
-the count of stale-input outages); the learned path and the current force to
+the count of stale-input outages, and ``pose_age``: how old the newest /omni/pose was when
+each force was published, the device-to-guidance half of the haptic loop's delay); the
+learned path and the current force to
 /guidance/markers (MarkerArray, 10 Hz, while someone subscribes). A zero force is published
 on shutdown.
 """
@@ -32,7 +34,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from guidance.device_input import PoseVelocity
 from guidance.renderer import MODES, ForceRenderer, RendererConfig, plausible
-from guidance.servo import RateDivider, ServoLoop
+from guidance.servo import RateDivider, ServoLoop, StreamAges
 from haptic_teleop import ros_util
 from haptic_teleop.paths import resolve_inside
 from haptic_teleop.workspace import WorkspaceMap, default_config_path
@@ -140,6 +142,9 @@ class GuidanceNode(Node):
         sys.setswitchinterval(0.0001)
         self.servo = ServoLoop(servo_rate, self._servo_tick, spin=values['servo_spin'],
                                priority=priority)
+        #: Age (s) of the newest /omni/pose at each published force (the last 2 min at 500
+        #: Hz): the device-to-guidance half of the haptic loop's delay.
+        self.pose_ages = StreamAges(self.renderer.config.stale_timeout)
         self.create_timer(1.0, self._publish_stats)
         if values['marker_rate'] > 0.0:
             self.create_timer(1.0 / values['marker_rate'], self._publish_markers)
@@ -220,14 +225,18 @@ class GuidanceNode(Node):
     def _servo_tick(self, deadline: float) -> None:
         # Ramps and filters advance by the time that really passed, so skipped (late) ticks
         # cannot stretch the 20 ms ramp-out.
-        for stamp_ns, position in self._poses.take():
+        poses = self._poses.take()
+        for stamp_ns, position in poses:
             self._on_device_sample(stamp_ns, np.array(position))
+        if poses:
+            self.pose_ages.arrived()
         now = time.time()
         elapsed = min(max(now - self._last_tick_time, 0.0), _MAX_TICK_GAP_S)
         self._last_tick_time = now
         force = self.renderer.tick(now, elapsed if elapsed > 0.0 else self._dt)
         if self._force_rate.due(deadline):
             self._publish_force(force, computed_at=now)
+            self.pose_ages.seen(self.renderer.device_age(now))
 
     def _publish_force(self, force: np.ndarray, computed_at: float | None = None) -> None:
         """Publish ``force``, stamped when it was computed (``computed_at``, time.time())."""
@@ -242,7 +251,8 @@ class GuidanceNode(Node):
     def servo_summary(self) -> dict:
         """Servo timing summary (seconds) plus error and rejection counters."""
         summary = self.servo.stats.summary()
-        summary.update(errors=self.servo.errors, last_error=self.servo.last_error,
+        summary.update(pose_age=_ages(self.pose_ages.stats.summary()),
+                       errors=self.servo.errors, last_error=self.servo.last_error,
                        rejected_inputs=self.renderer.rejected_inputs,
                        stale_outages=self.renderer.stale_outages,
                        rejected_forces=self.renderer.safety.rejected,
@@ -254,6 +264,7 @@ class GuidanceNode(Node):
     def _publish_stats(self) -> None:
         summary = self.servo_summary()
         summary['window'] = self.servo.stats.take_window()
+        summary['pose_age_window'] = _ages(self.pose_ages.stats.take_window())
         self.stats_pub.publish(String(data=json.dumps(summary)))
         if self.servo.errors:
             self._warn('servo', f'servo tick errors: {self.servo.errors} '
@@ -294,6 +305,11 @@ class GuidanceNode(Node):
             self._publish_force(np.zeros(3))
         self.force_pub.wait_for_all_acked(Duration(seconds=0.5))
         self.get_logger().info(f'servo stats: {json.dumps(self.servo_summary())}')
+
+
+def _ages(stats: dict) -> dict:
+    """Keep the count and p50 / p99 / max (s) of a summary of :class:`StreamAges`."""
+    return {key: stats[key] for key in ('ticks', 'p50', 'p99', 'max')}
 
 
 def _shutdown(node: Node) -> None:

@@ -133,6 +133,11 @@ class ForceRenderer:
             self.rejected_inputs += 1
         return ok
 
+    def device_age(self, now: float) -> float:
+        """Seconds from the newest device sample's stamp to ``now`` (inf before the first)."""
+        with self._lock:
+            return now - self._device[0] if self._device is not None else float('inf')
+
     # servo tick --------------------------------------------------------------------------
     def inputs_fresh(self, now: float) -> bool:
         """Whether the inputs the current mode needs are fresh at ``now``."""

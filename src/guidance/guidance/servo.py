@@ -86,6 +86,33 @@ class TickStats:
         return _describe(self._dev[index], within, fresh, None)
 
 
+class StreamAges:
+    """Ages (s) of a stream's newest sample, booked once a newer sample shows it went on.
+
+    :meth:`seen` the age at each use, :meth:`arrived` at each new sample. A stall that ends
+    within ``limit`` s is booked whole. One that outlasts it (the stream went stale: an outage,
+    not a delay, and the ages after the last sample of a stream that stopped) is not.
+    """
+
+    def __init__(self, limit: float, capacity: int = 60_000) -> None:
+        self.limit = float(limit)
+        self.stats = TickStats(capacity)
+        self._waiting: list[float] = []
+
+    def seen(self, age: float) -> None:
+        """Note the stream's age at a use of its newest sample."""
+        if age <= self.limit:
+            self._waiting.append(age)
+        else:
+            self._waiting.clear()
+
+    def arrived(self) -> None:
+        """Book the ages noted since the sample before: a new one came."""
+        for age in self._waiting:
+            self.stats.add(age)
+        self._waiting.clear()
+
+
 def _describe(dev: np.ndarray, within: float, ticks: int, skipped: int | None) -> dict:
     dev = np.abs(dev)
     out = {'ticks': int(ticks), 'p50': 0.0, 'p99': 0.0, 'max': 0.0, 'within': 0.0,

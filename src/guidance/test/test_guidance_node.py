@@ -1,9 +1,11 @@
+import json
 import math
 import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import pytest
+from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from haptic_teleop.ros_util import STREAM_QOS
@@ -64,6 +66,14 @@ def test_force_toward_target_then_zero_on_stale_and_on_sigint(ros_graph):
     assert forces[-1].header.frame_id == 'omni'
     assert f.x == pytest.approx(3.0, abs=0.05)  # K (c - x) = 300 N/m * 10 mm, toward +x
     assert abs(f.y) < 0.05 and abs(f.z) < 0.05
+    # servo_stats: how old the newest device pose was at each published force (the poses come
+    # every 10 ms here, so 0-10 ms and the hop over DDS), over the run and the last second
+    stats = ros_graph.subscribe('/guidance/servo_stats', String)
+    ros_graph.wait_until(lambda: stats, 5.0, 'servo stats')
+    summary = json.loads(stats[-1].data)
+    for ages in (summary['pose_age'], summary['pose_age_window']):
+        assert ages['ticks'] > 100, ages
+        assert 0.0 < ages['p50'] < 0.012 and ages['p50'] <= ages['p99'] <= ages['max'] <= 0.1
     # For RViz and Foxglove (built while someone subscribes): the learned path, mapped into
     # the device frame (+10 mm x), and the force as an arrow from the stylus, 20 mm per N.
     markers = ros_graph.subscribe('/guidance/markers', MarkerArray)

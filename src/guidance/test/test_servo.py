@@ -2,7 +2,7 @@ import threading
 
 import numpy as np
 
-from guidance.servo import RateDivider, ServoLoop, TickStats
+from guidance.servo import RateDivider, ServoLoop, StreamAges, TickStats
 
 
 def test_deadlines_are_absolute_and_evenly_spaced():
@@ -86,3 +86,19 @@ def test_rate_divider_restarts_after_a_stall_instead_of_bursting():
 def test_rate_divider_at_a_rate_that_does_not_divide_the_servo_rate():
     divider = RateDivider(1.0 / 300.0, 0.001)
     assert sum(divider.due(k * 0.001) for k in range(3000)) == 900
+
+
+def test_stream_ages_book_a_stall_that_ends_but_not_a_stream_that_stopped():
+    ages = StreamAges(limit=0.1)
+    for age in (0.001, 0.003):
+        ages.seen(age)
+    ages.arrived()
+    for age in (0.001, 0.021, 0.041):  # a 40 ms stall, then the stream goes on
+        ages.seen(age)
+    ages.arrived()
+    np.testing.assert_allclose(ages.stats.values(), [0.001, 0.003, 0.001, 0.021, 0.041])
+    for age in np.arange(0.001, 0.2, 0.002):  # the device stopped: stale after 0.1 s
+        ages.seen(age)
+    ages.arrived()  # a new device's first pose
+    assert ages.stats.count == 5
+    assert ages.stats.summary()['max'] == 0.041

@@ -20,10 +20,14 @@ that fraction toward the path it felt from the letter's start to the trial's end
 ``glyph`` or ``seed`` change; ~/start's reply says how many trials it learned from, ~/stop's
 whether it learned and from how many seconds of the letter (``felt_s``). ~/forget, after a
 trial, undoes what that trial taught (an experiment repeats a trial whose recording was lost).
+~/stop also says how old the /omni/force it applied was at its ticks since ~/start
+(``force_age_ms``: ticks, p50, p99, max; fresh forces only): the guidance-to-device half of
+the haptic loop's delay (guidance's /guidance/servo_stats ``pose_age`` is the other half).
 """
 
 from __future__ import annotations
 
+from collections import deque
 import json
 import time
 
@@ -43,6 +47,8 @@ from haptic_teleop.stylus import OMNI_FORCE_LIMIT, StylusSim
 from haptic_teleop.workspace import default_map
 
 HANDS = ('expert', 'novice', 'none', 'relay')
+#: Force ages kept per trial (a minute at 500 Hz; a longer trial reports its last minute).
+FORCE_AGES_KEPT = 30_000
 FRAME = 'omni'
 #: Substeps integrated at most per tick: a stall of up to 0.25 s is caught up (real time).
 MAX_SUBSTEPS = 250
@@ -104,6 +110,9 @@ class OmniDeviceNode(Node):
         self.state = ''
         self.force = np.zeros(3)
         self.force_stamp_ns = 0
+        #: Age (s) of the force applied at each tick of the trial (fresh forces only): the
+        #: guidance-to-device half of the haptic loop's delay, reported by ~/stop.
+        self.force_ages: deque[float] = deque(maxlen=FORCE_AGES_KEPT)
         self._warn = ros_util.ThrottledWarnings(self.get_logger(), 1.0)
         self.last_wall = time.monotonic()
         self.substeps = 0
@@ -184,6 +193,7 @@ class OmniDeviceNode(Node):
         # The hand starts now: the simulation's clock lags by the time since its last tick
         # (planning the hand takes about 0.15 s), which the next tick integrates in one go.
         self.hand, self.hand_t0 = hand, self.sim.t + (time.monotonic() - self.last_wall)
+        self.force_ages.clear()
         self._set_state('writing', duration=round(hand.duration, 3))
         response.success = True
         response.message = json.dumps({'hand': self.hand_kind, 'glyph': glyph, 'seed': seed,
@@ -205,7 +215,8 @@ class OmniDeviceNode(Node):
         last_pose_ns = ros_util.stamp_ns(self._pose_out.header.stamp)
         response.message = json.dumps({'stopped': was, 'learned': learned,
                                        'felt_s': round(felt, 3),
-                                       'last_pose_at': last_pose_ns * 1e-9})
+                                       'last_pose_at': last_pose_ns * 1e-9,
+                                       'force_age_ms': age_summary_ms(self.force_ages)})
         return response
 
     def _on_forget(self, request, response):
@@ -259,8 +270,11 @@ class OmniDeviceNode(Node):
                 self._warn('force', 'dropping /omni/force with NaN or inf')
 
     def _device_force(self) -> np.ndarray:
-        if ros_util.ns_is_stale(self, self.force_stamp_ns):
+        age = ros_util.ns_age_s(self, self.force_stamp_ns)
+        if ros_util.age_is_stale(age):
             return np.zeros(3)
+        if self.hand is not None:
+            self.force_ages.append(age)
         return self.force
 
     # simulation --------------------------------------------------------------------------
@@ -335,6 +349,16 @@ class OmniDeviceNode(Node):
             vel = (pos - self.relay_last[1]) / dt if dt < 0.5 else vel
         self.relay_last = (t_ns, pos)
         self._publish(pos, vel)
+
+
+def age_summary_ms(ages: deque[float]) -> dict:
+    """Count and p50 / p99 / max (ms, 0.01 ms) of ages in seconds (zeros when there is none)."""
+    values = np.fromiter(ages, float, len(ages)) * 1e3
+    if not len(values):
+        return {'ticks': 0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0}
+    p50, p99 = np.percentile(values, [50, 99])
+    return {'ticks': len(values), 'p50': round(float(p50), 2), 'p99': round(float(p99), 2),
+            'max': round(float(values.max()), 2)}
 
 
 def main(args=None) -> int:

@@ -278,7 +278,12 @@ def is_stale(node: Node, stamp, limit_s: float = STALE_AFTER_S) -> bool:
 
 def ns_is_stale(node: Node, t_ns: int, limit_s: float = STALE_AFTER_S) -> bool:
     """:func:`is_stale` for a stamp in integer nanoseconds (0: unset, stale)."""
-    return not (-limit_s <= ns_age_s(node, t_ns) <= limit_s)
+    return age_is_stale(ns_age_s(node, t_ns), limit_s)
+
+
+def age_is_stale(age_s: float, limit_s: float = STALE_AFTER_S) -> bool:
+    """Whether a stamp this many seconds old is stale (older than ``limit_s``, or as far ahead)."""
+    return not -limit_s <= age_s <= limit_s
 
 
 def all_finite(values: Sequence[float]) -> bool:

@@ -74,6 +74,8 @@ def test_device_writes_a_glyph_at_100_hz(ros_graph) -> None:
     assert stop.success and stopped['stopped'] == 'done'
     # the stamp of the last pose sent before the stop, after the hand's end
     assert stopped['last_pose_at'] > started['started_at'] + duration
+    # no force was sent: the hand wrote without one
+    assert stopped['force_age_ms'] == {'ticks': 0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0}
     ros_graph.wait_until(lambda: any(abs(stamp_s(m) - stopped['last_pose_at']) < 1e-6
                                      for m in poses), 5, 'the last pose before the stop')
 
@@ -147,6 +149,12 @@ def test_learning_novice_learns_from_a_guided_trial_only_and_forgets_on_request(
     # the plan moves halfway to what the hand felt from the letter's start to ~/stop
     stopped = guide(first)
     assert stopped['learned'] is True
+    # the age of the force the device applied at each of its 100 Hz ticks: a force sent every
+    # 10 ms is 0-10 ms old, and a stale one (none here) would not count
+    ages = stopped['force_age_ms']
+    assert ages['ticks'] > 250, ages
+    assert 0.0 < ages['p50'] < 10.0 and ages['max'] <= 100.0, ages
+    assert ages['p50'] <= ages['p99'] <= ages['max']
     rest = first['writing_onset'] - (first['duration'] - first['letter_duration'])
     # the node starts its hand when the request arrives, a little before this client sees the
     # reply; the test harness's ~/stop call takes 0.3 s and more

@@ -697,8 +697,11 @@ class Experiment:
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
             # pen-lowering follows about 0.1 s later); None if it never moved.
             off = np.linalg.norm(target.xyz - target.xyz[0], axis=1) > HELD_TOL_M
+            # How old the force the device applied was (p50 / p99 / max, ms): the guidance-to-
+            # device half of the haptic loop's delay (the other half: guidance's pose_age).
             timing = {'skill_start_after_onset_s':
-                      round(float(target.t[np.argmax(off)]) - onset, 3) if off.any() else None}
+                      round(float(target.t[np.argmax(off)]) - onset, 3) if off.any() else None,
+                      'force_age_ms': ended['force_age_ms']}
         # the device's poses are recorded until the last one it sent before its stop
         poses = checked_window(poses, window, DEVICE_MAX_GAP_S,
                                sent_until=min(window[1], float(ended['last_pose_at'])))
