@@ -4,14 +4,15 @@ A main job (``skill_experiment --out DIR``) saves each guided trial's guidance p
 skill's /skill/target as the recorder heard it (``DIR/trajectories/<letter>_<role>_target.npz``),
 beside the novice's writing and the expert's demo. This script guides the same novice
 (haptic_teleop.hands.NoviceHand, the main job's seed) along those recorded targets in
-guidance.novice_trial's closed loop (the guidance node's very servo computation, on the
-main job's writing surface), so a
-field's gains (``--set stiffness=900``: any guidance.renderer.RendererConfig field) can be
-asked of the skills the node graph learned without running it. ``--force-delay`` is how many
-milliseconds late the stylus feels the force, as over the graph's DDS hops (several values:
-one replay each). As in the node graph the skill's first target comes
-``lcss_eval.experiment.GUIDED_LEAD_IN_S`` before the hand's writing onset, and the writing
-scored is the stylus from its onset (LCSS 5 % against the run's expert).
+guidance.novice_trial's closed loop (the guidance node's very servo computation, on the main
+job's writing surface), so that a field's gains (``--set stiffness=900``: any numeric
+guidance.renderer.RendererConfig field, repeatable) can be asked of the skills the node graph
+learned without running it. ``--force-delay`` is how many milliseconds late the stylus feels the
+force, as over the graph's DDS hops (several values: one replay each). As in the node graph the
+stylus starts where a fresh novice device rests, the hand reaches from there, and the skill's
+first target comes ``lcss_eval.experiment.GUIDED_LEAD_IN_S`` before the hand's writing onset
+(the graph's request adds a few ms: ``skill_start_after_onset_s``), with no force before it.
+The writing scored is the stylus from its onset (LCSS 5 % against the run's expert).
 
 Prints per letter and learner the mean and lowest replayed LCSS beside the recorded ones,
 and writes replay_guided.json to ``--out``. On 60 guided trials of 14 past main jobs the replay
@@ -32,6 +33,7 @@ from guidance.novice_trial import SERVO_RATE, SETPOINT_RATE, TRIAL_CONFIG, run_t
 from guidance.renderer import RendererConfig
 from haptic_teleop.files import write_text_atomically
 from haptic_teleop.hands import NoviceHand
+from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.trajectory import Trajectory
 from haptic_teleop.workspace import default_map
 from lcss_eval.experiment import DEMOS, GUIDED_LEAD_IN_S, NOVICE_SEED
@@ -53,19 +55,15 @@ def guided_trials(run_dirs: list[Path]) -> list[tuple[Path, str, str]]:
     return found
 
 
-def device_target(t: np.ndarray, xyz: np.ndarray, hold: float) -> Trajectory:
-    """Return the recorded targets (arm frame) at 100 Hz in the device frame, after a ``hold``.
+def device_target(t: np.ndarray, xyz: np.ndarray) -> Trajectory:
+    """Return the recorded targets (arm frame) at 100 Hz in the device frame, from time 0.
 
     The recorder's stamps jitter: the path is interpolated onto the learner's 100 Hz clock.
     """
-    wmap = default_map()
     clock = np.arange(0.0, t[-1] - t[0] + 1e-9, 1.0 / SETPOINT_RATE)
     robot = np.column_stack([np.interp(clock, t - t[0], xyz[:, axis]) for axis in range(3)])
-    device = np.array([wmap.to_device(point) for point in robot])
-    rest = int(round(max(hold, 0.0) * SETPOINT_RATE))
-    pos = np.vstack([np.repeat(device[:1], rest, axis=0), device])
-    times = np.arange(len(pos)) / SETPOINT_RATE
-    return Trajectory(times, pos, np.gradient(pos, times, axis=0))
+    device = default_map().to_device(robot)
+    return Trajectory(clock, device, np.gradient(device, clock, axis=0))
 
 
 def replay(run: Path, letter: str, learner: str, config: RendererConfig,
@@ -74,13 +72,16 @@ def replay(run: Path, letter: str, learner: str, config: RendererConfig,
     saved = run / 'trajectories'
     expert = load_trajectory(saved / f'{letter}_expert.npz')
     t, xyz = load_trajectory(saved / f'{letter}_novice_guided_{learner}_target.npz')
-    hand = NoviceHand(letter, NOVICE_SEED)
-    target = device_target(t, xyz, hand.writing_onset - GUIDED_LEAD_IN_S)
+    # A fresh novice device rests above the glyph's first stroke, and its hand reaches from
+    # there to where it remembers the letter's start.
+    rest = expert_trajectory(letter, NOVICE_SEED, rate_hz=100.0).pos[0]
+    hand = NoviceHand(letter, NOVICE_SEED, start=rest)
     delay = int(round(force_delay_ms * 1e-3 * SERVO_RATE))
-    stylus = run_trial(hand, target, config, force_delay=delay, writing_surface=True).trajectory
+    stylus = run_trial(hand, device_target(t, xyz), config, start=rest, force_delay=delay,
+                       writing_surface=True,
+                       target_at=max(0.0, hand.writing_onset - GUIDED_LEAD_IN_S)).trajectory
     writing = stylus.t >= hand.writing_onset
-    wmap = default_map()
-    robot = np.array([wmap.to_robot(point) for point in stylus.pos[writing]])
+    robot = default_map().to_robot(stylus.pos[writing])
     return 100.0 * score(expert, (stylus.t[writing], robot))['lcss_5']
 
 
@@ -114,11 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     """Command line (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('runs', nargs='+', type=Path, help='output directories of main jobs')
-    parser.add_argument('--set', dest='settings', nargs='*', type=parse_setting, default=[],
-                        metavar='NAME=VALUE', help='field parameters other than the main '
-                        "job's (guidance.novice_trial.TRIAL_CONFIG)")
+    parser.add_argument('--set', dest='settings', action='append', type=parse_setting,
+                        default=[], metavar='NAME=VALUE', help='a field parameter other than '
+                        "the main job's (guidance.novice_trial.TRIAL_CONFIG); repeatable")
     parser.add_argument('--force-delay', nargs='+', type=float, default=[2.0], metavar='MS',
-                        help='milliseconds from the force to the stylus (default: 2)')
+                        help='milliseconds from the force to the stylus, in whole servo ticks '
+                        '(1 ms; default: 2)')
     parser.add_argument('--out', type=Path, default=Path('out/replay'))
     args = parser.parse_args(argv)
     trials = guided_trials(args.runs)

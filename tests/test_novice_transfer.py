@@ -131,3 +131,23 @@ def test_replay_guided_replays_a_saved_guided_trial(tmp_path, monkeypatch):
     assert result['replayed']['8 ms']['3 nn']['mean'] < 75.0
     with pytest.raises(SystemExit):
         replay_guided.main([str(tmp_path / 'run'), '--set', 'mode=off'])
+
+
+def test_a_target_that_starts_after_the_hand_leaves_the_field_without_force_until_then(
+        monkeypatch):
+    target = expert_trajectory('3', 1).shifted_to_zero()
+    first = []
+    update = ForceRenderer.update_setpoint
+
+    def recorded(self, t, pos, vel):
+        first.append(t)
+        return update(self, t, pos, vel)
+
+    monkeypatch.setattr(ForceRenderer, 'update_setpoint', recorded)
+    record = run_trial(NoviceHand('3', 1), target, target_at=0.5)
+    assert first[0] == pytest.approx(0.5)
+    assert record.trajectory.duration == pytest.approx(0.5 + target.duration, abs=1e-9)
+    np.testing.assert_array_equal(record.force[:500], np.zeros((500, 3)))
+    assert np.linalg.norm(record.force[500:], axis=1).max() > 0.5
+    with pytest.raises(ValueError, match='target_at'):
+        run_trial(NoviceHand('3', 1), target, target_at=-1.0)

@@ -142,8 +142,8 @@ class GuidanceNode(Node):
         sys.setswitchinterval(0.0001)
         self.servo = ServoLoop(servo_rate, self._servo_tick, spin=values['servo_spin'],
                                priority=priority)
-        #: Age (s) of the newest /omni/pose at each published force (the last 2 min at 500
-        #: Hz): the device-to-guidance half of the haptic loop's delay.
+        #: Age (s) of the newest /omni/pose at each published force (the last 60 000 forces:
+        #: 2 min at the novice study's 500 Hz): the device-to-guidance half of the loop's delay.
         self.pose_ages = StreamAges(self.renderer.config.stale_timeout)
         self.create_timer(1.0, self._publish_stats)
         if values['marker_rate'] > 0.0:
@@ -308,7 +308,7 @@ class GuidanceNode(Node):
 
 
 def _ages(stats: dict) -> dict:
-    """Keep the count and p50 / p99 / max (s) of a summary of :class:`StreamAges`."""
+    """Keep the count and p50 / p99 / max (s) of a :class:`TickStats` summary of ages."""
     return {key: stats[key] for key in ('ticks', 'p50', 'p99', 'max')}
 
 

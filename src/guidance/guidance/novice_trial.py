@@ -85,7 +85,8 @@ class TrialRecord:
 def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
               config: RendererConfig = TRIAL_CONFIG, start: np.ndarray | None = None,
               learning: NoviceLearning | None = None, lead_out: float = 0.0,
-              force_delay: int = 0, writing_surface: bool = False) -> TrialRecord:
+              force_delay: int = 0, writing_surface: bool = False,
+              target_at: float = 0.0) -> TrialRecord:
     """Simulate one trial: unguided if ``target`` is None, else guided along ``target``.
 
     The stylus starts at rest at ``start`` (default: the target's first point when guided,
@@ -97,11 +98,15 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     node graph's: its pose and force cross DDS, and the device takes the force at 500 Hz);
     the record's force is the one the stylus felt. ``writing_surface``: the stylus cannot go
     below the pen-down plane z = 0 (omni_device's ``writing_surface``, as in the main job).
+    ``target_at``: hand time (s) of the target's first setpoint, as when a skill starts after
+    the hand; before it the field has no setpoint and renders no force.
     """
     if not 0.0 <= lead_out < np.inf:
         raise ValueError(f'lead_out must be finite and >= 0, got {lead_out}')
     if force_delay < 0:
         raise ValueError(f'force_delay must be >= 0 ticks, got {force_delay}')
+    if not 0.0 <= target_at < np.inf:
+        raise ValueError(f'target_at must be finite and >= 0, got {target_at}')
     dt = 1.0 / SERVO_RATE
     if target is not None:
         target = target.shifted_to_zero().with_finite_velocity()
@@ -112,7 +117,7 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     stylus = StylusSim(dt=dt, start=first if start is None else start, box_min=floor,
                        force_limit=config.force_limit or 1e-9)
     renderer = ForceRenderer(config) if target is not None else None
-    duration = hand.duration if target is None else target.duration + lead_out
+    duration = hand.duration if target is None else target_at + target.duration + lead_out
     steps = int(round(duration / dt))
     decimation = int(round(SERVO_RATE / SETPOINT_RATE))
     t = np.arange(steps + 1) * dt
@@ -122,15 +127,17 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     pos[0], vel[0] = stylus.pos, stylus.vel
     if target is not None:
         target_rate = (len(target) - 1) / max(target.duration, 1e-9)
-        index = np.minimum(np.round(t[::decimation] * target_rate).astype(int), len(target) - 1)
-        held = t[::decimation] > target.duration
+        skill_t = t[::decimation] - target_at
+        started = skill_t > -0.5 * dt
+        index = np.clip(np.round(skill_t * target_rate).astype(int), 0, len(target) - 1)
+        held = skill_t > target.duration
         setpoint_vel = np.where(held[:, None], 0.0, target.vel[index])
     in_flight = deque([np.zeros(3)] * force_delay)
     for k in range(steps):
         now = t[k]
         device = np.zeros(3)
         if renderer is not None:
-            if k % decimation == 0:
+            if k % decimation == 0 and started[k // decimation]:
                 i = index[k // decimation]
                 renderer.update_setpoint(now, target.pos[i], setpoint_vel[k // decimation])
             renderer.update_device(now, stylus.pos, stylus.vel)

@@ -89,9 +89,10 @@ class TickStats:
 class StreamAges:
     """Ages (s) of a stream's newest sample, booked once a newer sample shows it went on.
 
-    :meth:`seen` the age at each use, :meth:`arrived` at each new sample. A stall that ends
-    within ``limit`` s is booked whole. One that outlasts it (the stream went stale: an outage,
-    not a delay, and the ages after the last sample of a stream that stopped) is not.
+    Call :meth:`seen` with the age at each use and :meth:`arrived` at each new sample. A stall
+    that ends within ``limit`` s is booked whole. A wait that outlasts ``limit`` is not: the
+    stream went stale, an outage rather than a delay, or it stopped (a device shut down), and
+    its ages would only grow.
     """
 
     def __init__(self, limit: float, capacity: int = 60_000) -> None:
