@@ -22,7 +22,6 @@ at 2 ms was within 0.7 points of the recorded mean on every letter and learner b
 
 import argparse
 import dataclasses
-import json
 from multiprocessing import Pool
 from pathlib import Path
 import time
@@ -31,15 +30,14 @@ import numpy as np
 
 from guidance.novice_trial import SERVO_RATE, SETPOINT_RATE, TRIAL_CONFIG, run_trial
 from guidance.renderer import RendererConfig
-from haptic_teleop.files import write_text_atomically
 from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
 from haptic_teleop.trajectory import Trajectory
-from haptic_teleop.workspace import default_map
+from haptic_teleop.workspace import WorkspaceMap, default_map
 from lcss_eval.experiment import DEMOS, GUIDED_LEAD_IN_S, NOVICE_SEED
 from lcss_eval.metrics import score
 from lcss_eval.report import LEARNERS
-from lcss_eval.trajectory_io import load_trajectory
+from lcss_eval.trajectory_io import load_trajectory, write_json
 
 
 def guided_trials(run_dirs: list[Path]) -> list[tuple[Path, str, str]]:
@@ -55,14 +53,14 @@ def guided_trials(run_dirs: list[Path]) -> list[tuple[Path, str, str]]:
     return found
 
 
-def device_target(t: np.ndarray, xyz: np.ndarray) -> Trajectory:
+def device_target(t: np.ndarray, xyz: np.ndarray, wmap: WorkspaceMap) -> Trajectory:
     """Return the recorded targets (arm frame) at 100 Hz in the device frame, from time 0.
 
     The recorder's stamps jitter: the path is interpolated onto the learner's 100 Hz clock.
     """
     clock = np.arange(0.0, t[-1] - t[0] + 1e-9, 1.0 / SETPOINT_RATE)
     robot = np.column_stack([np.interp(clock, t - t[0], xyz[:, axis]) for axis in range(3)])
-    device = default_map().to_device(robot)
+    device = wmap.to_device(robot)
     return Trajectory(clock, device, np.gradient(device, clock, axis=0))
 
 
@@ -77,11 +75,12 @@ def replay(run: Path, letter: str, learner: str, config: RendererConfig,
     rest = expert_trajectory(letter, NOVICE_SEED, rate_hz=100.0).pos[0]
     hand = NoviceHand(letter, NOVICE_SEED, start=rest)
     delay = int(round(force_delay_ms * 1e-3 * SERVO_RATE))
-    stylus = run_trial(hand, device_target(t, xyz), config, start=rest, force_delay=delay,
+    wmap = default_map()
+    stylus = run_trial(hand, device_target(t, xyz, wmap), config, start=rest, force_delay=delay,
                        writing_surface=True,
                        target_at=max(0.0, hand.writing_onset - GUIDED_LEAD_IN_S)).trajectory
     writing = stylus.t >= hand.writing_onset
-    robot = default_map().to_robot(stylus.pos[writing])
+    robot = wmap.to_robot(stylus.pos[writing])
     return 100.0 * score(expert, (stylus.t[writing], robot))['lcss_5']
 
 
@@ -161,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{key:14s} n={rec['n']:2d}  {rec['mean']:5.1f} / {rec['min']:5.1f}       "
               + '            '.join(cells))
     path = args.out / 'replay_guided.json'
-    write_text_atomically(path, json.dumps(result, indent=2) + '\n')
+    write_json(path, result)
     print(f'wrote {path}')
     return 0
 

@@ -236,7 +236,7 @@ class GuidanceNode(Node):
         force = self.renderer.tick(now, elapsed if elapsed > 0.0 else self._dt)
         if self._force_rate.due(deadline):
             self._publish_force(force, computed_at=now)
-            self.pose_ages.seen(self.renderer.device_age(now))
+            self.pose_ages.seen(self.renderer.device_age)
 
     def _publish_force(self, force: np.ndarray, computed_at: float | None = None) -> None:
         """Publish ``force``, stamped when it was computed (``computed_at``, time.time())."""

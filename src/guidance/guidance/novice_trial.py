@@ -111,8 +111,9 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     if target is not None:
         target = target.shifted_to_zero().with_finite_velocity()
     first = hand.template.pos[0] if target is None else target.pos[0]
-    floor = default_map().device_min.copy()
+    floor = None
     if writing_surface:
+        floor = default_map().device_min.copy()
         floor[2] = 0.0
     stylus = StylusSim(dt=dt, start=first if start is None else start, box_min=floor,
                        force_limit=config.force_limit or 1e-9)

@@ -75,6 +75,8 @@ class ForceRenderer:
         self._device: tuple[float, np.ndarray, np.ndarray] | None = None
         self.force = np.zeros(3)
         self.position = np.zeros(3)
+        #: Seconds from the newest device sample's stamp to the last tick (inf before one).
+        self.device_age = float('inf')
         self.guidance = GuidanceField()
         self.safety: SafetyChain | None = None
         self.watchdog: Watchdog | None = None
@@ -133,11 +135,6 @@ class ForceRenderer:
             self.rejected_inputs += 1
         return ok
 
-    def device_age(self, now: float) -> float:
-        """Seconds from the newest device sample's stamp to ``now`` (inf before the first)."""
-        with self._lock:
-            return now - self._device[0] if self._device is not None else float('inf')
-
     # servo tick --------------------------------------------------------------------------
     def inputs_fresh(self, now: float) -> bool:
         """Whether the inputs the current mode needs are fresh at ``now``."""
@@ -156,7 +153,8 @@ class ForceRenderer:
             enabled = c.mode != 'off' and self._device is not None and fresh
             if self._device is not None:
                 t_dev, pos, vel = self._device
-                ahead = min(max(now - t_dev, 0.0), c.max_extrapolation)
+                self.device_age = now - t_dev
+                ahead = min(max(self.device_age, 0.0), c.max_extrapolation)
                 self.position = pos + vel * ahead
                 if c.mode == 'active' and self.guidance.has_setpoints:
                     at = now - c.interpolation_delay
