@@ -8,7 +8,10 @@ guidance.novice_trial's closed loop (the guidance node's very servo computation,
 job's writing surface), so that a field's gains (``--set stiffness=900``: any numeric
 guidance.renderer.RendererConfig field, repeatable) can be asked of the skills the node graph
 learned without running it. ``--force-delay`` is how many milliseconds late the stylus feels the
-force, as over the graph's DDS hops (several values: one replay each). As in the node graph the
+force, as over the graph's DDS hops (several values: one replay each). ``--device-rate 500``
+gives the field the stylus's pose at 500 Hz only, differentiated as guidance does, and
+``--pose-delay`` milliseconds late (the graph's /omni/pose; by default the field gets the
+stylus's own pose and velocity at every 1 ms tick). As in the node graph the
 stylus starts where a fresh novice device rests, the hand reaches from there, and the skill's
 first target comes ``lcss_eval.experiment.GUIDED_LEAD_IN_S`` before the hand's writing onset
 (the graph's request adds a few ms: ``skill_start_after_onset_s``), with no force before it.
@@ -64,8 +67,14 @@ def device_target(t: np.ndarray, xyz: np.ndarray, wmap: WorkspaceMap) -> Traject
     return Trajectory(clock, device, np.gradient(device, clock, axis=0))
 
 
+def ticks(ms: float) -> int:
+    """Whole servo ticks of ``ms`` milliseconds."""
+    return int(round(ms * 1e-3 * SERVO_RATE))
+
+
 def replay(run: Path, letter: str, learner: str, config: RendererConfig,
-           force_delay_ms: float) -> float:
+           force_delay_ms: float, device_rate: float = 0.0, pose_delay_ms: float = 0.0
+           ) -> float:
     """LCSS 5 % (%) of the novice guided along the run's recorded targets of ``learner``."""
     saved = run / 'trajectories'
     expert = load_trajectory(saved / f'{letter}_expert.npz')
@@ -74,10 +83,10 @@ def replay(run: Path, letter: str, learner: str, config: RendererConfig,
     # there to where it remembers the letter's start.
     rest = expert_trajectory(letter, NOVICE_SEED, rate_hz=100.0).pos[0]
     hand = NoviceHand(letter, NOVICE_SEED, start=rest)
-    delay = int(round(force_delay_ms * 1e-3 * SERVO_RATE))
     wmap = default_map()
-    stylus = run_trial(hand, device_target(t, xyz, wmap), config, start=rest, force_delay=delay,
-                       writing_surface=True,
+    stylus = run_trial(hand, device_target(t, xyz, wmap), config, start=rest,
+                       force_delay=ticks(force_delay_ms), writing_surface=True,
+                       device_rate=device_rate, pose_delay=ticks(pose_delay_ms),
                        target_at=max(0.0, hand.writing_onset - GUIDED_LEAD_IN_S)).trajectory
     writing = stylus.t >= hand.writing_onset
     robot = wmap.to_robot(stylus.pos[writing])
@@ -120,8 +129,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--force-delay', nargs='+', type=float, default=[2.0], metavar='MS',
                         help='milliseconds from the force to the stylus, in whole servo ticks '
                         '(1 ms; default: 2)')
+    parser.add_argument('--device-rate', type=float, default=0.0, metavar='HZ',
+                        help="the rate of the stylus's poses the field gets, differentiated "
+                        'for its velocity (default 0: its own pose and velocity every tick)')
+    parser.add_argument('--pose-delay', type=float, default=0.0, metavar='MS',
+                        help='milliseconds from the pose to the field, in whole servo ticks')
     parser.add_argument('--out', type=Path, default=Path('out/replay'))
     args = parser.parse_args(argv)
+    if not 0.0 <= args.device_rate <= SERVO_RATE or args.pose_delay < 0.0:
+        parser.error(f'--device-rate must be within 0-{SERVO_RATE:g} Hz and --pose-delay >= 0')
     trials = guided_trials(args.runs)
     if not trials:
         parser.error('no saved guided trial with its target in the given directories')
@@ -132,7 +148,8 @@ def main(argv: list[str] | None = None) -> int:
                  for run, letter, learner in trials]
     with Pool() as pool:  # one trial a process: each is a 1 kHz loop of several seconds
         for delay in args.force_delay:
-            scores = pool.starmap(replay, [(run, letter, learner, config, delay)
+            scores = pool.starmap(replay, [(run, letter, learner, config, delay,
+                                            args.device_rate, args.pose_delay)
                                            for run, letter, learner in trials])
             for entry, value in zip(per_trial, scores):
                 entry['replayed'][f'{delay:g} ms'] = round(value, 1)
@@ -143,15 +160,18 @@ def main(argv: list[str] | None = None) -> int:
             groups.setdefault(f"{entry['letter']} {entry['learner']}", []).append(value(entry))
         return {key: summary(scores) for key, scores in groups.items()}
 
-    result = {'settings': dict(args.settings), 'runs': [str(run) for run in args.runs],
+    result = {'settings': dict(args.settings), 'device_rate_hz': args.device_rate,
+              'pose_delay_ms': args.pose_delay, 'runs': [str(run) for run in args.runs],
               'recorded': by_letter(lambda entry: entry['recorded']),
               'replayed': {f'{delay:g} ms': by_letter(lambda entry, d=f'{delay:g} ms':
                                                       entry['replayed'][d])
                            for delay in args.force_delay},
               'trials': per_trial}
     result['seconds'] = round(time.monotonic() - began, 1)
+    poses = (f'poses at {args.device_rate:g} Hz, {args.pose_delay:g} ms late'
+             if args.device_rate else f'poses every tick, {args.pose_delay:g} ms late')
     print(f'{len(trials)} guided trials of {len(args.runs)} runs, field '
-          f'{dict(args.settings) or "of the main job"} ({result["seconds"]} s)')
+          f'{dict(args.settings) or "of the main job"}, {poses} ({result["seconds"]} s)')
     print('letter learner   recorded mean / min   ' + '   '.join(
         f'replayed at {delay} mean / min' for delay in result['replayed']))
     for key, rec in result['recorded'].items():

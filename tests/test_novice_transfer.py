@@ -110,6 +110,37 @@ def test_the_guided_novice_oscillates_once_the_force_is_8_ms_late():
     assert guided[8] < 0.75
 
 
+def test_poses_at_the_device_rate_reach_the_field_late_and_differentiated(monkeypatch):
+    target = expert_trajectory('3', 1)
+    ticks, samples = [], []  # the renderer's ticks; (ticks before it, stamp, pose, velocity)
+    update, tick = ForceRenderer.update_device, ForceRenderer.tick
+
+    def recorded_sample(self, t, pos, vel):
+        samples.append((len(ticks), t, np.array(pos), np.array(vel)))
+        return update(self, t, pos, vel)
+
+    def counted_tick(self, now, dt):
+        ticks.append(now)
+        return tick(self, now, dt)
+
+    monkeypatch.setattr(ForceRenderer, 'update_device', recorded_sample)
+    monkeypatch.setattr(ForceRenderer, 'tick', counted_tick)
+    stylus = run_trial(NoviceHand('3', 0), target, device_rate=500.0, pose_delay=3).trajectory
+    stamps = np.array([stamp for _, stamp, _, _ in samples])
+    np.testing.assert_allclose(np.diff(stamps), 0.002)  # every 2nd tick's pose
+    np.testing.assert_allclose([ticks[k] for k, *_ in samples], stamps + 0.003)  # 3 ticks late
+    sampled = np.round(stamps * 1000).astype(int)
+    np.testing.assert_array_equal([pos for *_, pos, _ in samples], stylus.pos[sampled])
+    velocity = np.array([vel for *_, vel in samples])
+    np.testing.assert_array_equal(velocity[0], np.zeros(3))  # the first pose: at rest
+    np.testing.assert_allclose(velocity[1:], np.diff(stylus.pos[sampled], axis=0) / 0.002)
+    assert score(expert_trajectory('3', 0), stylus)['lcss_5'] >= 0.90
+    with pytest.raises(ValueError, match='device_rate'):
+        run_trial(NoviceHand('3', 0), target, device_rate=-500.0)
+    with pytest.raises(ValueError, match='pose_delay'):
+        run_trial(NoviceHand('3', 0), target, pose_delay=-1)
+
+
 def test_replay_guided_replays_a_saved_guided_trial(tmp_path, monkeypatch):
     spec = importlib.util.spec_from_file_location(
         'replay_guided', Path(__file__).parents[1] / 'scripts' / 'replay_guided.py')
@@ -129,8 +160,15 @@ def test_replay_guided_replays_a_saved_guided_trial(tmp_path, monkeypatch):
     assert result['recorded']['3 nn']['mean'] == 100.0  # the saved writing: the expert's own
     assert result['replayed']['2 ms']['3 nn']['mean'] >= 90.0  # the novice led along it
     assert result['replayed']['8 ms']['3 nn']['mean'] < 75.0
+    assert replay_guided.main([str(tmp_path / 'run'), '--device-rate', '500', '--pose-delay',
+                               '2', '--out', str(tmp_path / 'out')]) == 0
+    result = json.loads((tmp_path / 'out' / 'replay_guided.json').read_text())
+    assert (result['device_rate_hz'], result['pose_delay_ms']) == (500.0, 2.0)
+    assert result['replayed']['2 ms']['3 nn']['mean'] >= 90.0
     with pytest.raises(SystemExit):
         replay_guided.main([str(tmp_path / 'run'), '--set', 'mode=off'])
+    with pytest.raises(SystemExit):
+        replay_guided.main([str(tmp_path / 'run'), '--device-rate', '2000'])
 
 
 def test_a_target_that_starts_after_the_hand_leaves_the_field_without_force_until_then(

@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from guidance.device_input import PoseVelocity
 from guidance.renderer import ForceRenderer, RendererConfig
 from haptic_teleop.hands import ImpedanceHand, NoviceHand, NoviceLearning
 from haptic_teleop.handwriting import PEN_DOWN_Z
@@ -86,7 +87,8 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
               config: RendererConfig = TRIAL_CONFIG, start: np.ndarray | None = None,
               learning: NoviceLearning | None = None, lead_out: float = 0.0,
               force_delay: int = 0, writing_surface: bool = False,
-              target_at: float = 0.0) -> TrialRecord:
+              target_at: float = 0.0, device_rate: float = 0.0,
+              pose_delay: int = 0) -> TrialRecord:
     """Simulate one trial: unguided if ``target`` is None, else guided along ``target``.
 
     The stylus starts at rest at ``start`` (default: the target's first point when guided,
@@ -99,12 +101,20 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     the record's force is the one the stylus felt. ``writing_surface``: the stylus cannot go
     below the pen-down plane z = 0 (omni_device's ``writing_surface``, as in the main job).
     ``target_at``: hand time (s) of the target's first setpoint, as when a skill starts after
-    the hand; before it the field has no setpoint and renders no force.
+    the hand; before it the field has no setpoint and renders no force. ``device_rate`` (Hz,
+    > 0): the renderer gets the stylus's pose at that rate only, with the velocity guidance
+    differentiates from the poses (:class:`~guidance.device_input.PoseVelocity`), as the node
+    graph's 500 Hz /omni/pose; 0: the stylus's own pose and velocity at every tick.
+    ``pose_delay``: servo ticks from a pose's sampling to the renderer (the pose's half of the
+    graph's delay; the renderer extrapolates over it, as guidance does).
     """
     if not 0.0 <= lead_out < np.inf:
         raise ValueError(f'lead_out must be finite and >= 0, got {lead_out}')
-    if force_delay < 0:
-        raise ValueError(f'force_delay must be >= 0 ticks, got {force_delay}')
+    if force_delay < 0 or pose_delay < 0:
+        raise ValueError(f'force_delay and pose_delay must be >= 0 ticks, got {force_delay}, '
+                         f'{pose_delay}')
+    if not 0.0 <= device_rate <= SERVO_RATE:
+        raise ValueError(f'device_rate must be within 0-{SERVO_RATE:g} Hz, got {device_rate}')
     if not 0.0 <= target_at < np.inf:
         raise ValueError(f'target_at must be finite and >= 0, got {target_at}')
     dt = 1.0 / SERVO_RATE
@@ -134,6 +144,9 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
         held = skill_t > target.duration
         setpoint_vel = np.where(held[:, None], 0.0, target.vel[index])
     in_flight = deque([np.zeros(3)] * force_delay)
+    sample_every = int(round(SERVO_RATE / device_rate)) if device_rate else 1
+    differentiated = PoseVelocity() if device_rate else None
+    poses_in_flight: deque[tuple[int, float, np.ndarray, np.ndarray]] = deque()
     for k in range(steps):
         now = t[k]
         device = np.zeros(3)
@@ -141,7 +154,13 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
             if k % decimation == 0 and started[k // decimation]:
                 i = index[k // decimation]
                 renderer.update_setpoint(now, target.pos[i], setpoint_vel[k // decimation])
-            renderer.update_device(now, stylus.pos, stylus.vel)
+            if k % sample_every == 0:
+                sampled = stylus.pos.copy()
+                velocity = (stylus.vel.copy() if differentiated is None else
+                            differentiated.on_pose(int(round(now * 1e9)), sampled))
+                poses_in_flight.append((k + pose_delay, now, sampled, velocity))
+            while poses_in_flight and poses_in_flight[0][0] <= k:
+                renderer.update_device(*poses_in_flight.popleft()[1:])
             device = renderer.tick(now, dt)
             if force_delay:
                 in_flight.append(device)
