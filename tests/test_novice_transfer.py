@@ -4,6 +4,7 @@ Default protocol of lcss_eval.metrics.score: per-axis threshold 5 % of the exper
 (floor 1 mm), time window 5 % of the length, normalised by the shorter sequence.
 """
 
+from dataclasses import replace
 import importlib.util
 import json
 from pathlib import Path
@@ -99,15 +100,21 @@ def test_a_late_force_reaches_the_stylus_late_and_a_writing_surface_holds_it_up(
     assert held.pos[:, 2].min() == 0.0
 
 
-def test_the_guided_novice_oscillates_once_the_force_is_8_ms_late():
+def test_the_guided_novice_sensed_as_the_graph_senses_it_oscillates_once_the_loop_is_8_ms_late():
     expert = expert_trajectory('3', 0)
     target = expert_trajectory('3', 1)
-    guided = {delay: score(expert, run_trial(NoviceHand('3', 0), target,
-                                             force_delay=delay).trajectory)['lcss_5']
-              for delay in (2, 6, 8)}
-    assert guided[2] >= 0.90
-    assert guided[6] >= guided[2] - 0.02
-    assert guided[8] < 0.75
+    before = replace(TRIAL_CONFIG, damping=8.0, pose_extrapolation=0.02)  # the field until now
+
+    def guided(config, pose_delay, force_delay):
+        return score(expert, run_trial(NoviceHand('3', 0), target, config, device_rate=500.0,
+                                       pose_delay=pose_delay, force_delay=force_delay
+                                       ).trajectory)['lcss_5']
+
+    study = {delays: guided(TRIAL_CONFIG, *delays) for delays in ((2, 2), (2, 5), (4, 3), (2, 6))}
+    assert study[2, 2] >= 0.90
+    assert min(study[2, 5], study[4, 3]) >= study[2, 2] - 0.02  # 7 ms in all, either way
+    assert study[2, 6] < 0.75
+    assert max(guided(before, 2, 5), guided(before, 4, 3)) < 0.75
 
 
 def test_poses_at_the_device_rate_reach_the_field_late_and_differentiated(monkeypatch):
@@ -154,17 +161,17 @@ def test_replay_guided_replays_a_saved_guided_trial(tmp_path, monkeypatch):
         save_npz(saved / f'3_{role}.npz', 1000.0 + path.t,
                  np.array([wmap.to_robot(p) for p in path.pos]))
     assert replay_guided.guided_trials([tmp_path / 'run']) == [(tmp_path / 'run', '3', 'nn')]
-    assert replay_guided.main([str(tmp_path / 'run'), '--force-delay', '2', '8',
+    assert replay_guided.main([str(tmp_path / 'run'), '--force-delay', '2', '10',
                                '--out', str(tmp_path / 'out')]) == 0
     result = json.loads((tmp_path / 'out' / 'replay_guided.json').read_text())
     assert result['recorded']['3 nn']['mean'] == 100.0  # the saved writing: the expert's own
     assert result['replayed']['2 ms']['3 nn']['mean'] >= 90.0  # the novice led along it
-    assert result['replayed']['8 ms']['3 nn']['mean'] < 75.0
+    assert result['replayed']['10 ms']['3 nn']['mean'] < 75.0
     assert replay_guided.main([str(tmp_path / 'run'), '--device-rate', '500', '--pose-delay',
-                               '2', '--out', str(tmp_path / 'out')]) == 0
+                               '2', '--force-delay', '6', '--out', str(tmp_path / 'out')]) == 0
     result = json.loads((tmp_path / 'out' / 'replay_guided.json').read_text())
     assert (result['device_rate_hz'], result['pose_delay_ms']) == (500.0, 2.0)
-    assert result['replayed']['2 ms']['3 nn']['mean'] >= 90.0
+    assert result['replayed']['6 ms']['3 nn']['mean'] < 75.0  # sensed as the graph: 8 ms in all
     with pytest.raises(SystemExit):
         replay_guided.main([str(tmp_path / 'run'), '--set', 'mode=off'])
     with pytest.raises(SystemExit):

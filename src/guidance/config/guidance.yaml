@@ -14,7 +14,8 @@ guidance:
     ramp_in: 0.3              # s
     ramp_out: 0.015           # s, <= 0.02 (zero force within 20 ms of stale inputs)
     stale_timeout: 0.1        # s
-    max_extrapolation: 0.02   # s
+    max_extrapolation: 0.02   # s, the setpoint path past its last setpoint
+    pose_extrapolation: 0.02  # s, the device pose over its age (the novice study: 0)
     interpolation_delay: 0.01 # s
     timing_gain: 0.0          # 1/s, 0..50; 0 = time-indexed centre (the paper's)
     max_lag: 0.0              # s, 0..0.1: longest wait of the centre behind the skill stream

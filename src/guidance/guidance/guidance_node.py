@@ -59,7 +59,10 @@ _FLOAT_PARAMS = {
     'ramp_in': (0.3, 0.0, 5.0, 'Force ramp-in time when inputs become fresh (s).'),
     'ramp_out': (0.015, 0.0, 0.02, 'Force ramp-out time on stale inputs or off (s).'),
     'stale_timeout': (0.1, 0.01, 0.1, 'Inputs older than this are stale (s).'),
-    'max_extrapolation': (0.02, 0.0, 0.05, 'Longest extrapolation of pose or setpoint (s).'),
+    'max_extrapolation': (0.02, 0.0, 0.05, 'Longest extrapolation of the setpoint path past '
+                          'its last setpoint (s).'),
+    'pose_extrapolation': (0.02, 0.0, 0.05, 'Longest extrapolation of the device pose over '
+                           'its age (s); 0 = the newest pose as it is.'),
     'interpolation_delay': (0.01, 0.0, 0.05, 'Render the setpoint path this late (s).'),
     'timing_gain': (0.0, 0.0, 50.0, 'Gain (1/s) by which the centre slows for a stylus '
                     'that lags along the path: rate 1 - gain x lag (guidance.timing); 0 = '

@@ -32,10 +32,18 @@ from haptic_teleop.workspace import default_map
 SERVO_RATE = 1000.0
 SETPOINT_RATE = 100.0
 
-#: Gains tuned for the novice hand (80 N/m grip): see test_novice_transfer.py. The damping
-#: (8 N s/m, near critical for the 0.05 kg stylus) keeps the loop over DDS, whose force
-#: arrives a few ms late, calm: at 4 N s/m the guided hand of the node graph fell into
-#: bursts of 1 m/s oscillation. A stiffer field would hold the hand closer (at the Omni's rated
+#: Gains tuned for the novice hand (80 N/m grip): see test_novice_transfer.py. Damping and
+#: pose extrapolation leave the loop over DDS the most delay: the field damps a velocity
+#: guidance differentiates from 500 Hz poses that arrive late, and a late damper feeds energy
+#: in; extrapolating the pose over its age with that velocity is one more (700 N/m x 4 ms: 2.8
+#: N s/m). Replayed as the graph senses the stylus (run_trial's device_rate 500 Hz, poses 2 ms
+#: late), the main jobs' guided trials write at 4-5 N s/m as well with the force 5 ms late as 2
+#: ms, where 6 N s/m oscillates at 5 ms and 8 N s/m at 4; with the poses 4 ms late and the force
+#: 3 ms, 5 N s/m oscillates with the pose extrapolated and writes without; at 2 + 2 ms every
+#: damping of 2-8 N s/m, either way, writes within 0.7 points (docs/RESULTS.md, "The field's
+#: damping and the pose's extrapolation"). The graph's hand burst into oscillation at 4 N s/m
+#: once, when its force stream had gaps of 17.5 ms (before the loop ran real-time). A stiffer
+#: field would hold the hand closer (at the Omni's rated
 #: 1000 N/m a 13 mm pen-lift offset against the grip leaves it 0.96 mm off, at 700 N/m 1.3 mm,
 #: above the 1 mm z threshold), but with the force 7 ms late it oscillates where 700 N/m does
 #: not (in one CI run of three the node graph's guided '3' did, at 0.57 m/s, on a host that may
@@ -49,8 +57,9 @@ SETPOINT_RATE = 100.0
 #: stylus 1.3-1.6 mm off a pen lift: over the same novices 94.6 / 96.5 / 90.3 -> 95.6 / 96.5 /
 #: 93.8 %, and their unguided writing after three (time-indexed) trials 94.1 / 94.8 / 88.4 ->
 #: 94.4 / 95.3 / 90.6 %.
-TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=8.0, ramp_in=0.1,
-                              interpolation_delay=0.0, passivity=True, timing_gain=5.0,
+TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=5.0, ramp_in=0.1,
+                              interpolation_delay=0.0, pose_extrapolation=0.0,
+                              passivity=True, timing_gain=5.0,
                               max_lag=0.1, integral_gain=3500.0, integral_leak=0.5,
                               integral_limit=1.5)
 #: The field of the learning over trials: time-indexed, as the paper's. A novice learns the

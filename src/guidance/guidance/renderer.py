@@ -48,6 +48,7 @@ class RendererConfig:
     ramp_out: float = 0.015
     stale_timeout: float = 0.1
     max_extrapolation: float = 0.02
+    pose_extrapolation: float = 0.02
     interpolation_delay: float = 0.01
     timing_gain: float = 0.0
     max_lag: float = 0.0
@@ -154,7 +155,7 @@ class ForceRenderer:
             if self._device is not None:
                 t_dev, pos, vel = self._device
                 self.device_age = now - t_dev
-                ahead = min(max(self.device_age, 0.0), c.max_extrapolation)
+                ahead = min(max(self.device_age, 0.0), c.pose_extrapolation)
                 self.position = pos + vel * ahead
                 if c.mode == 'active' and self.guidance.has_setpoints:
                     at = now - c.interpolation_delay

@@ -184,3 +184,19 @@ def test_bad_inputs_are_counted_and_dropped():
     assert not renderer.update_setpoint(1.0, np.zeros(3), np.array([np.inf, 0, 0]))
     assert renderer.rejected_inputs == 3
     np.testing.assert_array_equal(renderer.tick(1.0, 0.001), np.zeros(3))
+
+
+def test_the_pose_is_extrapolated_over_its_age_at_most_pose_extrapolation():
+    cfg = RendererConfig(mode='off', passivity=False, pose_extrapolation=0.01)
+    renderer = ForceRenderer(cfg)
+    pos, vel = np.array([0.01, 0.02, 0.03]), np.array([0.1, 0.0, -0.2])
+    renderer.update_device(1.0, pos, vel)
+    renderer.tick(1.004, 0.001)
+    np.testing.assert_allclose(renderer.position, pos + 0.004 * vel)
+    renderer.tick(1.03, 0.001)
+    np.testing.assert_allclose(renderer.position, pos + 0.01 * vel)  # then held
+    renderer.apply_config(replace(cfg, pose_extrapolation=0.0))
+    renderer.update_device(1.03, pos, vel)
+    renderer.tick(1.034, 0.001)
+    np.testing.assert_array_equal(renderer.position, pos)  # the newest pose as it is
+    assert renderer.guidance.max_extrapolation == cfg.max_extrapolation  # the setpoints' own

@@ -999,8 +999,8 @@ def loop_priorities(haptic_priority: int) -> dict[str, int]:
 #: guidance_node parameters the novice study takes from guidance.novice_trial's configs (the
 #: node's parameters bear the names of RendererConfig's fields): the field, and its timing,
 #: which differs between the guided trials and the learning over trials.
-FIELD_PARAMS = ('stiffness', 'damping', 'ramp_in', 'integral_gain', 'integral_leak',
-                'integral_limit')
+FIELD_PARAMS = ('stiffness', 'damping', 'pose_extrapolation', 'ramp_in', 'integral_gain',
+                'integral_leak', 'integral_limit')
 TIMING_PARAMS = ('timing_gain', 'max_lag')
 
 
