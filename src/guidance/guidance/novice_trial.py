@@ -40,18 +40,18 @@ SETPOINT_RATE = 100.0
 #: main jobs' guided trials keep writing at 4-5 N s/m with the force 5 ms late (within 2.9 points
 #: of 2 ms), where 6 N s/m oscillates at 5 ms and 8 N s/m at 4; with the poses 4 ms late and the
 #: force 3 ms, 5 N s/m oscillates with the pose extrapolated and writes without; at 2 + 2 ms every
-#: damping of 2-8 N s/m, either way, writes within 1.1 points (docs/RESULTS.md, "The field's
-#: damping and the pose's extrapolation"). The graph's hand burst into oscillation at 4 N s/m once,
-#: when its force stream had gaps of 17.5 ms (before the loop ran real-time). A stiffer field would
-#: hold the hand closer (at the Omni's rated 1000 N/m a 13 mm pen-lift offset against the grip
-#: leaves it 0.96 mm off, at 700 N/m 1.3 mm, above the 1 mm z threshold), but with the force 7 ms
-#: late it oscillates where 700 N/m does not (in one CI run of three the node graph's guided '3'
-#: did, at 0.57 m/s, on a host that may have been slowed). The centre waits up to 0.1 s for a
-#: novice that lags along the path (guidance.timing): over novices 0-7 guided along the expert's
-#: second demo the mean LCSS rose from 90.8 / 94.2 / 87.3 % to 94.6 / 96.5 / 90.3 % on '3' / 'b' /
-#: 'ML'. A longer wait exceeds the protocol's time window on the short letters (5 % of '3': 0.145
-#: s): at 0.2 s the main job's novice, guided along the expert's recording, wrote '3' at 90.3 %
-#: instead of 96.9. A leaky integral of the error (3500 N/(m s), leak 0.5 s, at most 1.5 N;
+#: field tried (2-8 N s/m extrapolated, 5 without) writes within 1.1 points (docs/RESULTS.md, "The
+#: field's damping and the pose's extrapolation"). The graph's hand burst into oscillation at 4 N
+#: s/m once, when its force stream had gaps of 17.5 ms (before the loop ran real-time). A stiffer
+#: field would hold the hand closer (at the Omni's rated 1000 N/m a 13 mm pen-lift offset against
+#: the grip leaves it 0.96 mm off, at 700 N/m 1.3 mm, above the 1 mm z threshold), but with the
+#: force 7 ms late it oscillates where 700 N/m does not (in one CI run of three the node graph's
+#: guided '3' did, at 0.57 m/s, on a host that may have been slowed). The centre waits up to 0.1 s
+#: for a novice that lags along the path (guidance.timing): over novices 0-7 guided along the
+#: expert's second demo the mean LCSS rose from 90.8 / 94.2 / 87.3 % to 94.6 / 96.5 / 90.3 % on '3'
+#: / 'b' / 'ML'. A longer wait exceeds the protocol's time window on the short letters (5 % of '3':
+#: 0.145 s): at 0.2 s the main job's novice, guided along the expert's recording, wrote '3' at 90.3
+#: % instead of 96.9. A leaky integral of the error (3500 N/(m s), leak 0.5 s, at most 1.5 N;
 #: guidance.fields) stiffens the field to 2450 N/m below 2 rad/s only, where the grip's steady pull
 #: left the stylus 1.3-1.6 mm off a pen lift: over the same novices 94.6 / 96.5 / 90.3 -> 95.6 /
 #: 96.5 / 93.8 %, and their unguided writing after three (time-indexed) trials 94.1 / 94.8 / 88.4
@@ -114,7 +114,8 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     differentiates from the poses (:class:`~guidance.device_input.PoseVelocity`), as the node
     graph's 500 Hz /omni/pose; 0: the stylus's own pose and velocity at every tick.
     ``pose_delay``: servo ticks from a pose's sampling to the renderer (the pose's half of the
-    graph's delay; the renderer extrapolates over it, as guidance does).
+    graph's delay; the renderer extrapolates the pose over its age up to the config's
+    ``pose_extrapolation``, as guidance does).
     """
     if not 0.0 <= lead_out < np.inf:
         raise ValueError(f'lead_out must be finite and >= 0, got {lead_out}')
