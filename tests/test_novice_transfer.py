@@ -115,6 +115,8 @@ def test_the_guided_novice_sensed_as_the_graph_senses_it_oscillates_once_the_loo
     assert min(study[2, 5], study[4, 3]) >= study[2, 2] - 0.02  # 7 ms in all, either way
     assert study[2, 6] < 0.75
     assert max(guided(before, 2, 5), guided(before, 4, 3)) < 0.75
+    # the pose's extrapolation alone: 4 ms of it at 700 N/m is a late damper of 2.8 N s/m more
+    assert guided(replace(TRIAL_CONFIG, pose_extrapolation=0.02), 4, 3) < 0.75
 
 
 def test_poses_at_the_device_rate_reach_the_field_late_and_differentiated(monkeypatch):

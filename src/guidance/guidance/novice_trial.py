@@ -38,24 +38,26 @@ SETPOINT_RATE = 100.0
 #: extrapolating the pose over its age with that velocity is one more (700 N/m x 4 ms: 2.8 N s/m).
 #: Replayed as the graph senses the stylus (run_trial's device_rate 500 Hz, poses 2 ms late), the
 #: main jobs' guided trials keep writing at 4-5 N s/m with the force 5 ms late (within 2.9 points
-#: of 2 ms), where 6 N s/m oscillates at 5 ms and 8 N s/m at 4; with the poses 4 ms late and the
-#: force 3 ms, 5 N s/m oscillates with the pose extrapolated and writes without; at 2 + 2 ms every
-#: field tried (2-8 N s/m extrapolated, 5 without) writes within 1.1 points (docs/RESULTS.md, "The
-#: field's damping and the pose's extrapolation"). The graph's hand burst into oscillation at 4 N
-#: s/m once, when its force stream had gaps of 17.5 ms (before the loop ran real-time). A stiffer
-#: field would hold the hand closer (at the Omni's rated 1000 N/m a 13 mm pen-lift offset against
-#: the grip leaves it 0.96 mm off, at 700 N/m 1.3 mm, above the 1 mm z threshold), but with the
-#: force 7 ms late it oscillates where 700 N/m does not (in one CI run of three the node graph's
-#: guided '3' did, at 0.57 m/s, on a host that may have been slowed). The centre waits up to 0.1 s
-#: for a novice that lags along the path (guidance.timing): over novices 0-7 guided along the
-#: expert's second demo the mean LCSS rose from 90.8 / 94.2 / 87.3 % to 94.6 / 96.5 / 90.3 % on '3'
-#: / 'b' / 'ML'. A longer wait exceeds the protocol's time window on the short letters (5 % of '3':
-#: 0.145 s): at 0.2 s the main job's novice, guided along the expert's recording, wrote '3' at 90.3
-#: % instead of 96.9. A leaky integral of the error (3500 N/(m s), leak 0.5 s, at most 1.5 N;
-#: guidance.fields) stiffens the field to 2450 N/m below 2 rad/s only, where the grip's steady pull
-#: left the stylus 1.3-1.6 mm off a pen lift: over the same novices 94.6 / 96.5 / 90.3 -> 95.6 /
-#: 96.5 / 93.8 %, and their unguided writing after three (time-indexed) trials 94.1 / 94.8 / 88.4
-#: -> 94.4 / 95.3 / 90.6 %.
+#: of 2 ms; 5 N s/m not extrapolated within 3.1), where 6 N s/m oscillates at 5 ms and 8 N s/m at
+#: 4; with the poses 4 ms late and the force 3 ms, 5 N s/m oscillates with the pose extrapolated
+#: and writes without; at 2 + 2 ms every field tried (2-8 N s/m extrapolated, 5 without) writes
+#: within 1.1 points (docs/RESULTS.md, "The field's damping and the pose's extrapolation"). The
+#: graph's hand burst into oscillation at 4 N s/m once, when its force stream had gaps of 17.5 ms
+#: (before the loop ran real-time). A stiffer field would hold the hand closer (at the Omni's rated
+#: 1000 N/m a 13 mm pen-lift offset against the grip leaves it 0.96 mm off, at 700 N/m 1.3 mm,
+#: above the 1 mm z threshold), but with the force 7 ms late (the stylus sensed at every tick) it
+#: oscillates where 700 N/m does not (in one CI run of three the node graph's guided '3' did, at
+#: 0.57 m/s, on a host that may have been slowed). (The figures from here on were measured at 8 N
+#: s/m, the pose extrapolated; at this field novices 0-7 write 95.7 / 96.2 / 93.8 %,
+#: scripts/novice_population.py.) The centre waits up to 0.1 s for a novice that lags along the
+#: path (guidance.timing): over novices 0-7 guided along the expert's second demo the mean LCSS
+#: rose from 90.8 / 94.2 / 87.3 % to 94.6 / 96.5 / 90.3 % on '3' / 'b' / 'ML'. A longer wait
+#: exceeds the protocol's time window on the short letters (5 % of '3': 0.145 s): at 0.2 s the main
+#: job's novice, guided along the expert's recording, wrote '3' at 90.3 % instead of 96.9. A leaky
+#: integral of the error (3500 N/(m s), leak 0.5 s, at most 1.5 N; guidance.fields) stiffens the
+#: field to 2450 N/m below 2 rad/s only, where the grip's steady pull left the stylus 1.3-1.6 mm
+#: off a pen lift: over the same novices 94.6 / 96.5 / 90.3 -> 95.6 / 96.5 / 93.8 %, and their
+#: unguided writing after three (time-indexed) trials 94.1 / 94.8 / 88.4 -> 94.4 / 95.3 / 90.6 %.
 TRIAL_CONFIG = RendererConfig(mode='active', stiffness=700.0, damping=5.0, ramp_in=0.1,
                               interpolation_delay=0.0, pose_extrapolation=0.0,
                               passivity=True, timing_gain=5.0,
@@ -110,9 +112,10 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
     below the pen-down plane z = 0 (omni_device's ``writing_surface``, as in the main job).
     ``target_at``: hand time (s) of the target's first setpoint, as when a skill starts after
     the hand; before it the field has no setpoint and renders no force. ``device_rate`` (Hz,
-    > 0): the renderer gets the stylus's pose at that rate only, with the velocity guidance
-    differentiates from the poses (:class:`~guidance.device_input.PoseVelocity`), as the node
-    graph's 500 Hz /omni/pose; 0: the stylus's own pose and velocity at every tick.
+    > 0): the renderer gets the stylus's pose every round(1 kHz / rate) ticks only (300 Hz:
+    every 3rd, 333 Hz), with the velocity guidance differentiates from the poses
+    (:class:`~guidance.device_input.PoseVelocity`), as the node graph's 500 Hz /omni/pose; 0:
+    the stylus's own pose and velocity at every tick.
     ``pose_delay``: servo ticks from a pose's sampling to the renderer (the pose's half of the
     graph's delay; the renderer extrapolates the pose over its age up to the config's
     ``pose_extrapolation``, as guidance does).

@@ -43,6 +43,8 @@ def test_arguments_and_parameter_rendering():
     assert (guidance_params()['timing_gain'], guidance_params()['max_lag']) == (5.0, 0.1)
     assert timing_params(training=True) == {'timing_gain': 0.0, 'max_lag': 0.0}
     assert guidance_params()['integral_gain'] == 3500.0
+    # the field that bears the loop's delay: 5 N s/m, the pose taken as it arrives
+    assert (guidance_params()['damping'], guidance_params()['pose_extrapolation']) == (5.0, 0.0)
 
 
 def test_the_report_says_how_the_haptic_loop_was_scheduled():
