@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -78,6 +79,18 @@ TRAINING_CONFIG = replace(TRIAL_CONFIG, timing_gain=0.0, max_lag=0.0)
 #: pure loop along the targets of three main jobs' guided trials it raised the SVR-guided 'b' of
 #: one from 96.0 to 98.6 % and moved the 17 other trials by -0.2 to +1.0 points.
 GUIDED_LEAD_OUT_S = 0.1
+
+
+class DelayLine:
+    """What is passed on at each servo tick comes out ``ticks`` ticks later (``fill`` before)."""
+
+    def __init__(self, ticks: int, fill: Any) -> None:
+        self._queue = deque([fill] * ticks)
+
+    def pass_on(self, value: Any) -> Any:
+        """Put ``value`` in; return the one put in ``ticks`` ticks ago."""
+        self._queue.append(value)
+        return self._queue.popleft()
 
 
 @dataclass(frozen=True)
@@ -155,10 +168,10 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
         index = np.clip(np.round(skill_t * target_rate).astype(int), 0, len(target) - 1)
         held = skill_t > target.duration
         setpoint_vel = np.where(held[:, None], 0.0, target.vel[index])
-    in_flight = deque([np.zeros(3)] * force_delay)
+    forces_in_flight = DelayLine(force_delay, np.zeros(3))
+    poses_in_flight = DelayLine(pose_delay, None)
     sample_every = int(round(SERVO_RATE / device_rate)) if device_rate else 1
     differentiated = PoseVelocity() if device_rate else None
-    poses_in_flight: deque[tuple[int, float, np.ndarray, np.ndarray]] = deque()
     for k in range(steps):
         now = t[k]
         device = np.zeros(3)
@@ -166,17 +179,16 @@ def run_trial(hand: ImpedanceHand, target: Trajectory | None = None,
             if k % decimation == 0 and started[k // decimation]:
                 i = index[k // decimation]
                 renderer.update_setpoint(now, target.pos[i], setpoint_vel[k // decimation])
+            sample = None
             if k % sample_every == 0:
                 sampled = stylus.pos.copy()
                 velocity = (stylus.vel.copy() if differentiated is None else
                             differentiated.on_pose(int(round(now * 1e9)), sampled))
-                poses_in_flight.append((k + pose_delay, now, sampled, velocity))
-            while poses_in_flight and poses_in_flight[0][0] <= k:
-                renderer.update_device(*poses_in_flight.popleft()[1:])
-            device = renderer.tick(now, dt)
-            if force_delay:
-                in_flight.append(device)
-                device = in_flight.popleft()
+                sample = (now, sampled, velocity)
+            arrived = poses_in_flight.pass_on(sample)
+            if arrived is not None:
+                renderer.update_device(*arrived)
+            device = forces_in_flight.pass_on(renderer.tick(now, dt))
         force[k] = device
         if learning is not None:
             learning.feel(now, stylus.pos, device)
