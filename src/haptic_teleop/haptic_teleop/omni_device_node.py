@@ -23,12 +23,18 @@ trial, undoes what that trial taught (an experiment repeats a trial whose record
 ~/stop also says how old the /omni/force it applied was at its ticks since ~/start
 (``force_age_ms``: ticks, p50, p99, max; fresh forces only): the guidance-to-device half of
 the haptic loop's delay (guidance's /guidance/servo_stats ``pose_age`` is the other half).
+
+The services run on a helper node's thread, so that planning a novice's hand (0.1-0.2 s) does
+not stall the ticks: a stalled tick catches up on the poses of the stall, each stamped with the
+moment it describes, and they reach guidance that much late.
 """
 
 from __future__ import annotations
 
 from collections import deque
 import json
+import sys
+import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
@@ -52,6 +58,10 @@ FORCE_AGES_KEPT = 30_000
 FRAME = 'omni'
 #: Substeps integrated at most per tick: a stall of up to 0.25 s is caught up (real time).
 MAX_SUBSTEPS = 250
+#: GIL switch interval (s; Python's default 5 ms): while a service plans a hand, a 500 Hz
+#: tick waiting for the GIL would wait up to 5 ms each time and fall behind by the plan's
+#: length; at 0.5 ms it kept within 2 ms of its schedule.
+SWITCH_INTERVAL_S = 0.0005
 
 
 class OmniDeviceNode(Node):
@@ -127,9 +137,16 @@ class OmniDeviceNode(Node):
         self.state_pub = self.create_publisher(String, '/omni/state', ros_util.LATCHED_QOS)
         # taken by each simulation tick, which reads the force once (500 Hz: no executor)
         self._forces = ros_util.PolledStream(self, WrenchStamped, '/omni/force', 'wrench.force')
-        self.create_service(Trigger, '~/start', self._on_start)
-        self.create_service(Trigger, '~/stop', self._on_stop)
-        self.create_service(Trigger, '~/forget', self._on_forget)
+        #: Held by each tick and by the services while they change the trial.
+        self._trial_lock = threading.Lock()
+        # The services take turns (the helper node's one callback group) on a thread of their
+        # own (see main), beside this node's executor, which runs the ticks.
+        self.service_node = Node('omni_device_services', context=self.context,
+                             start_parameter_services=False)
+        for name, callback in (('~/start', self._on_start), ('~/stop', self._on_stop),
+                               ('~/forget', self._on_forget)):
+            self.service_node.create_service(Trigger, self.resolve_service_name(name), callback)
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         if self.hand_kind == 'relay':
             self.create_subscription(PoseStamped, relay_topic, self._on_relay,
                                      ros_util.STREAM_QOS)
@@ -180,21 +197,25 @@ class OmniDeviceNode(Node):
             response.message = 'already writing; call ~/stop first'
             return response
         self._end_trial()
+        with self._trial_lock:
+            start = self.sim.pos.copy()
         glyph = str(self.get_parameter('glyph').value)
         seed = int(self.get_parameter('seed').value)
         try:
-            hand = self._new_hand(glyph, seed)
+            # while the ticks go on: without a hand, the stylus rests under the device force
+            hand = self._new_hand(glyph, seed, start)
         except ValueError as error:
             response.success = False
             response.message = str(error)
             return response
-        self.glyph, self.seed = glyph, seed
-        learned = self.learning.trials if isinstance(hand, NoviceHand) else 0
-        # The hand starts now: the simulation's clock lags by the time since its last tick
-        # (planning the hand takes about 0.15 s), which the next tick integrates in one go.
-        self.hand, self.hand_t0 = hand, self.sim.t + (time.monotonic() - self.last_wall)
-        self.force_ages.clear()
-        self._set_state('writing', duration=round(hand.duration, 3))
+        with self._trial_lock:
+            self.glyph, self.seed = glyph, seed
+            learned = self.learning.trials if isinstance(hand, NoviceHand) else 0
+            # The hand starts now, from where the stylus was when the plan began (it rested):
+            # the simulation's clock lags by the time since its last tick.
+            self.hand, self.hand_t0 = hand, self.sim.t + (time.monotonic() - self.last_wall)
+            self.force_ages.clear()
+            self._set_state('writing', duration=round(hand.duration, 3))
         response.success = True
         response.message = json.dumps({'hand': self.hand_kind, 'glyph': glyph, 'seed': seed,
                                        'duration': round(hand.duration, 3),
@@ -209,10 +230,11 @@ class OmniDeviceNode(Node):
         was = self.state
         learned, felt = self._end_trial()
         self._set_state('idle')
+        with self._trial_lock:
+            # the trial's poses end with the last one sent (a late tick's catch-up comes
+            # after): the refilled message holds its stamp (0 before the first)
+            last_pose_ns = ros_util.stamp_ns(self._pose_out.header.stamp)
         response.success = True
-        # the trial's poses end with the last one sent (a late tick's catch-up comes after):
-        # the refilled message holds its stamp (0 before the first)
-        last_pose_ns = ros_util.stamp_ns(self._pose_out.header.stamp)
         response.message = json.dumps({'stopped': was, 'learned': learned,
                                        'felt_s': round(felt, 3),
                                        'last_pose_at': last_pose_ns * 1e-9,
@@ -233,9 +255,8 @@ class OmniDeviceNode(Node):
         response.message = json.dumps({'forgot': forgot, 'trials_learned': learned})
         return response
 
-    def _new_hand(self, glyph: str, seed: int) -> ImpedanceHand:
-        """Return the hand of a new trial, reaching from the stylus (a novice: its plan)."""
-        start = self.sim.pos.copy()
+    def _new_hand(self, glyph: str, seed: int, start: np.ndarray) -> ImpedanceHand:
+        """Return the hand of a new trial, reaching from ``start`` (a novice: its plan)."""
         if self.hand_kind == 'expert':
             self.trial_rate = 0.0  # an expert's trial teaches the novice's memory nothing
             return ExpertHand(glyph, seed, start=start)
@@ -245,8 +266,12 @@ class OmniDeviceNode(Node):
         return self.learning.hand(start)
 
     def _end_trial(self) -> tuple[bool, float]:
-        """Let go of the stylus; a learning novice learns: (learned, seconds learned from)."""
-        hand, self.hand = self.hand, None
+        """Let go of the stylus; a learning novice learns: (learned, seconds learned from).
+
+        The ticks go on while it learns: from the hand's release, they feel nothing more.
+        """
+        with self._trial_lock:
+            hand, self.hand = self.hand, None
         if not isinstance(hand, NoviceHand) or self.trial_rate <= 0.0:
             return False, 0.0
         learned, felt = self.learning.end_trial(self.trial_rate)
@@ -279,6 +304,10 @@ class OmniDeviceNode(Node):
 
     # simulation --------------------------------------------------------------------------
     def _on_tick(self) -> None:
+        with self._trial_lock:
+            self._tick()
+
+    def _tick(self) -> None:
         now_wall = time.monotonic()
         steps = int(round((now_wall - self.last_wall) / self.sim.dt))
         if steps <= 0:
@@ -363,4 +392,4 @@ def age_summary_ms(ages: deque[float]) -> dict:
 
 def main(args=None) -> int:
     """Console script ``omni_device_node``."""
-    return ros_util.run_node(OmniDeviceNode, args)
+    return ros_util.run_node(OmniDeviceNode, args, helper_nodes=lambda node: [node.service_node])

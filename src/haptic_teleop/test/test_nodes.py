@@ -180,6 +180,29 @@ def test_learning_novice_learns_from_a_guided_trial_only_and_forgets_on_request(
 
 
 @pytest.mark.ros
+def test_poses_keep_their_time_while_the_device_plans_a_hand(ros_graph) -> None:
+    # Planning the novice's 'ML' takes 0.1-0.2 s; a tick stalled meanwhile would send the
+    # poses of the stall at once when it ends, each stamped when it describes: that late.
+    ros_graph.start('omni_device_node', {'hand': 'novice', 'glyph': 'ML', 'seed': 1,
+                                         'publish_rate': 500.0})
+    ros_graph.wait_for_topic('/omni/pose')
+    arrivals: list[tuple[float, float]] = []  # (arrived, stamp), both s
+    ros_graph.node.create_subscription(
+        PoseStamped, '/omni/pose', lambda msg: arrivals.append((time.time(), stamp_s(msg))),
+        500)
+    ros_graph.wait_until(lambda: len(arrivals) > 100, 10, 'poses')
+    asked = time.time()
+    reply = ros_graph.call('/omni_device/start', Trigger)
+    assert reply.success, reply.message
+    answered = time.time()
+    time.sleep(0.2)
+    around = [arrived - stamp for arrived, stamp in list(arrivals)
+              if asked - 0.1 <= stamp <= answered]
+    assert len(around) > 100
+    assert max(around) < 0.05, f'a pose came {max(around) * 1e3:.0f} ms late'
+
+
+@pytest.mark.ros
 def test_writing_surface_holds_the_stylus_on_the_paper(ros_graph) -> None:
     ros_graph.start('omni_device_node', {'hand': 'none', 'start_at_glyph': False,
                                          'writing_surface': True, 'publish_rate': 500.0})
