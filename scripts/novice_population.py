@@ -21,7 +21,6 @@ guidance.timing), and every guided trial holds the letter's end ``--lead-out`` s
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 import time
 
@@ -35,10 +34,10 @@ from guidance.novice_trial import (
     training_session,
 )
 from guidance.renderer import RendererConfig
-from haptic_teleop.files import write_text_atomically
 from haptic_teleop.hands import NoviceHand
 from haptic_teleop.handwriting import expert_trajectory
 from lcss_eval.metrics import score
+from lcss_eval.trajectory_io import write_json
 from skill_learner.policy import MAX_HOLD_S
 
 GUIDED_TARGET, GAIN_TARGET = 90.0, 25.0
@@ -136,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{text:<7}' + '   '.join(cells))
     args.out.mkdir(parents=True, exist_ok=True)
     result = {'novices': args.novices, 'trials': args.trials, 'stiffness': config.stiffness,
+              'damping': config.damping,
+              'pose_extrapolation': config.pose_extrapolation,
               'force_limit': config.force_limit, 'max_lag': config.max_lag,
               'training_max_lag': training.max_lag, 'timing_gain': config.timing_gain,
               'lead_out': args.lead_out,
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
               'letters': letters,
               'seconds': round(time.perf_counter() - start, 1)}
     path = args.out / 'novice_population.json'
-    write_text_atomically(path, json.dumps(result, indent=2) + '\n')
+    write_json(path, result)
     print(f'wrote {path} ({result["seconds"]} s)')
     return 0
 

@@ -183,6 +183,8 @@ class GuidanceNode(Node):
         self._values.update({k: v for k, v in changes.items() if k in _LIVE})
         self._velocity.cutoff_hz = float(self._values['velocity_cutoff'])
         self.renderer.apply_config(self._config())
+        # a wait longer than the stale timeout is an outage, not a pose's age
+        self.pose_ages.limit = self.renderer.config.stale_timeout
         self.get_logger().info(f'guidance parameters changed: {changes}')
         return SetParametersResult(successful=True)
 
