@@ -142,11 +142,12 @@ class OmniDeviceNode(Node):
         # The services take turns (the helper node's one callback group) on a thread of their
         # own (see main), beside this node's executor, which runs the ticks.
         self.service_node = Node('omni_device_services', context=self.context,
-                             start_parameter_services=False)
+                                 start_parameter_services=False)
         for name, callback in (('~/start', self._on_start), ('~/stop', self._on_stop),
                                ('~/forget', self._on_forget)):
             self.service_node.create_service(Trigger, self.resolve_service_name(name), callback)
-        sys.setswitchinterval(SWITCH_INTERVAL_S)
+        if self.hand_kind in ('expert', 'novice'):  # the hands that ~/start plans
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
         if self.hand_kind == 'relay':
             self.create_subscription(PoseStamped, relay_topic, self._on_relay,
                                      ros_util.STREAM_QOS)
@@ -227,8 +228,7 @@ class OmniDeviceNode(Node):
         return response
 
     def _on_stop(self, request, response):
-        was = self.state
-        learned, felt = self._end_trial()
+        was, learned, felt = self._end_trial()
         self._set_state('idle')
         with self._trial_lock:
             # the trial's poses end with the last one sent (a late tick's catch-up comes
@@ -265,15 +265,18 @@ class OmniDeviceNode(Node):
         self.trial_rate = float(self.get_parameter('learning_rate').value)
         return self.learning.hand(start)
 
-    def _end_trial(self) -> tuple[bool, float]:
-        """Let go of the stylus; a learning novice learns: (learned, seconds learned from).
+    def _end_trial(self) -> tuple[str, bool, float]:
+        """Let go of the stylus; a learning novice learns.
 
-        The ticks go on while it learns: from the hand's release, they feel nothing more.
+        Returns the state the trial ended in, whether the novice learned and from how many
+        seconds. The ticks go on while it learns: from the hand's release, they feel nothing
+        more.
         """
         with self._trial_lock:
             hand, self.hand = self.hand, None
+            state = self.state
         if not isinstance(hand, NoviceHand) or self.trial_rate <= 0.0:
-            return False, 0.0
+            return state, False, 0.0
         learned, felt = self.learning.end_trial(self.trial_rate)
         if learned:
             self.get_logger().info(
@@ -283,7 +286,7 @@ class OmniDeviceNode(Node):
             self.get_logger().info(
                 f'the novice learned nothing: guided for {felt:.2f} s of its '
                 f'{self.learning.plan.duration:.2f} s letter')
-        return learned, felt
+        return state, learned, felt
 
     # device force ----------------------------------------------------------------------
     def _take_force(self) -> None:

@@ -325,9 +325,15 @@ def _request_short_slices(node: Node, slice_us: int) -> None:
 
 
 def _spin_helpers(helpers: MultiThreadedExecutor) -> None:
-    """Spin the helper nodes on the kernel's slice: their callbacks work for seconds."""
+    """Spin the helper nodes on the kernel's slice: their callbacks work for seconds.
+
+    A process started under a real-time policy keeps it in this thread too (omni_device's
+    services plan a hand while its real-time ticks wait for the GIL they hold).
+    """
+    tid = threading.get_native_id()
     with suppress(OSError):
-        sched.set_thread_slice(threading.get_native_id(), 0)
+        if os.sched_getscheduler(tid) == os.SCHED_OTHER:
+            sched.set_thread_slice(tid, 0)
     helpers.spin()
 
 

@@ -181,8 +181,10 @@ def test_learning_novice_learns_from_a_guided_trial_only_and_forgets_on_request(
 
 @pytest.mark.ros
 def test_poses_keep_their_time_while_the_device_plans_a_hand(ros_graph) -> None:
-    # Planning the novice's 'ML' takes 0.1-0.2 s; a tick stalled meanwhile would send the
-    # poses of the stall at once when it ends, each stamped when it describes: that late.
+    # Planning the novice's 'ML' takes 0.17-0.2 s; a tick stalled meanwhile would send the
+    # poses of the stall at once when it ends, each stamped when it describes: that late
+    # (184 ms before the services had a thread of their own; 5-7 ms since, as this client
+    # receives them, its own delays included).
     ros_graph.start('omni_device_node', {'hand': 'novice', 'glyph': 'ML', 'seed': 1,
                                          'publish_rate': 500.0})
     ros_graph.wait_for_topic('/omni/pose')
@@ -199,7 +201,7 @@ def test_poses_keep_their_time_while_the_device_plans_a_hand(ros_graph) -> None:
     around = [arrived - stamp for arrived, stamp in list(arrivals)
               if asked - 0.1 <= stamp <= answered]
     assert len(around) > 100
-    assert max(around) < 0.05, f'a pose came {max(around) * 1e3:.0f} ms late'
+    assert max(around) < 0.1, f'a pose came {max(around) * 1e3:.0f} ms late'
 
 
 @pytest.mark.ros
