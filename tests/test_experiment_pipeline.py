@@ -36,6 +36,10 @@ def test_reduced_experiment_writes_a_consistent_report(reduced_run):
                 'model_bytes', 'novice_unguided', 'novice_guided'):
         assert key in svr, key
     assert svr['model_bytes'] > 0 and svr['train_s'] > 0
+    # the haptic loop's two halves of delay in the guided trial (ms)
+    for key in ('force_age_ms', 'pose_age_ms'):
+        ages = svr['novice_guided'][key]
+        assert ages['ticks'] > 100 and 0.0 < ages['p50'] <= ages['p99'] <= ages['max'], ages
     # every number is recomputable from the saved trajectories
     traj = out / 'trajectories'
     for role, scores in (('robot_svr', svr), ('novice_unguided', svr['novice_unguided']),

@@ -10,10 +10,11 @@ from the servo tick that starts each period (:class:`guidance.servo.RateDivider`
 servo ticks lose no message).
 Servo timing goes to /guidance/servo_stats (JSON at 1 Hz: totals and the last second, with
 the count of stale-input outages, and ``pose_age``: how old the newest /omni/pose was when
-each force was published, the device-to-guidance half of the haptic loop's delay); the
-learned path and the current force to
-/guidance/markers (MarkerArray, 10 Hz, while someone subscribes). A zero force is published
-on shutdown.
+each force was published, the device-to-guidance half of the haptic loop's delay);
+~/take_pose_age (std_srvs/Trigger) replies with those ages since its previous call
+(``pose_age_ms``: ticks, p50, p99, max), a trial's share when called around it. The learned path
+and the current force go to /guidance/markers (MarkerArray, 10 Hz, while someone subscribes). A
+zero force is published on shutdown.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from guidance.device_input import PoseVelocity
@@ -148,6 +150,8 @@ class GuidanceNode(Node):
         #: Age (s) of the newest /omni/pose at each published force (the last 60 000 forces:
         #: 2 min at the novice study's 500 Hz): the device-to-guidance half of the loop's delay.
         self.pose_ages = StreamAges(self.renderer.config.stale_timeout)
+        self._pose_ages_taken = 0
+        self.create_service(Trigger, '~/take_pose_age', self._on_take_pose_age)
         self.create_timer(1.0, self._publish_stats)
         if values['marker_rate'] > 0.0:
             self.create_timer(1.0 / values['marker_rate'], self._publish_markers)
@@ -265,6 +269,14 @@ class GuidanceNode(Node):
                        passivity_dissipated=self.renderer.passivity.dissipated,
                        timing_lag=self.renderer.timing.lag)
         return summary
+
+    def _on_take_pose_age(self, request: Trigger.Request, response: Trigger.Response):
+        count = self.pose_ages.stats.count
+        ages = self.pose_ages.stats.since(self._pose_ages_taken, count)
+        self._pose_ages_taken = count
+        response.success = True
+        response.message = json.dumps({'pose_age_ms': ros_util.age_summary_ms(ages)})
+        return response
 
     def _publish_stats(self) -> None:
         summary = self.servo_summary()

@@ -77,13 +77,21 @@ class TickStats:
         """Count, p50/p99/max of |deviation| (s) and the fraction within ``within`` s."""
         return _describe(self.values(), within, self._count, self.skipped)
 
+    def since(self, start: int, end: int | None = None) -> np.ndarray:
+        """Deviations recorded from the ``start``-th to the ``end``-th (default: the last).
+
+        Only those the ring still holds: the newest ``capacity`` of them.
+        """
+        end = self._count if end is None else end
+        fresh = max(0, min(end - start, len(self._dev)))
+        return self._dev[np.arange(end - fresh, end) % len(self._dev)]
+
     def take_window(self, within: float = 0.0005) -> dict[str, float]:
         """Like :meth:`summary` for the ticks since the previous call (``ticks`` = their count)."""
         count = self._count
-        fresh = min(count - self._window_start, len(self._dev))
+        values = self.since(self._window_start, count)
         self._window_start = count
-        index = (np.arange(count - fresh, count)) % len(self._dev)
-        return _describe(self._dev[index], within, fresh, None)
+        return _describe(values, within, values.size, None)
 
 
 class StreamAges:

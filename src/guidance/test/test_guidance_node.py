@@ -6,6 +6,7 @@ import time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import pytest
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from haptic_teleop.ros_util import STREAM_QOS
@@ -74,6 +75,12 @@ def test_force_toward_target_then_zero_on_stale_and_on_sigint(ros_graph):
     for ages in (summary['pose_age'], summary['pose_age_window']):
         assert ages['ticks'] > 100, ages
         assert 0.0 < ages['p50'] < 0.012 and ages['p50'] <= ages['p99'] <= ages['max']
+    # ~/take_pose_age: the same ages (ms) since its previous call, as a trial's share
+    taken = json.loads(ros_graph.call('/guidance/take_pose_age', Trigger).message)['pose_age_ms']
+    assert taken['ticks'] > 100 and 0.0 < taken['p50'] < 12.0, taken
+    assert taken['p50'] <= taken['p99'] <= taken['max']
+    again = json.loads(ros_graph.call('/guidance/take_pose_age', Trigger).message)['pose_age_ms']
+    assert again['ticks'] < taken['ticks'], (taken, again)  # only those since the first call
     # For RViz and Foxglove (built while someone subscribes): the learned path, mapped into
     # the device frame (+10 mm x), and the force as an arrow from the stylus, 20 mm per N.
     markers = ros_graph.subscribe('/guidance/markers', MarkerArray)

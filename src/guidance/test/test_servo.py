@@ -102,3 +102,16 @@ def test_stream_ages_book_a_stall_that_ends_but_not_a_stream_that_stopped():
     ages.arrived()  # a new device's first pose
     assert ages.stats.count == 5
     assert ages.stats.summary()['max'] == 0.041
+
+
+def test_tick_stats_since_a_count_and_past_the_ring():
+    stats = TickStats(capacity=4)
+    for k in range(3):
+        stats.add(0.001 * k)
+    mark = stats.count
+    for k in range(3, 6):
+        stats.add(0.001 * k)
+    np.testing.assert_allclose(stats.since(mark), [0.003, 0.004, 0.005])
+    np.testing.assert_allclose(stats.since(mark, mark + 2), [0.003, 0.004])
+    np.testing.assert_allclose(stats.since(0), [0.002, 0.003, 0.004, 0.005])  # the ring's 4
+    assert stats.since(stats.count).size == 0

@@ -22,7 +22,7 @@ whether it learned and from how many seconds of the letter (``felt_s``). ~/forge
 trial, undoes what that trial taught (an experiment repeats a trial whose recording was lost).
 ~/stop also says how old the /omni/force it applied was at its ticks since ~/start
 (``force_age_ms``: ticks, p50, p99, max; fresh forces only): the guidance-to-device half of
-the haptic loop's delay (guidance's /guidance/servo_stats ``pose_age`` is the other half).
+the haptic loop's delay (guidance's ~/take_pose_age ``pose_age_ms`` is the other half).
 
 The services run on a helper node's thread, so that planning a novice's hand (0.1-0.2 s) does
 not stall the ticks: a stalled tick catches up on the poses of the stall, each stamped with the
@@ -235,10 +235,10 @@ class OmniDeviceNode(Node):
             # after): the refilled message holds its stamp (0 before the first)
             last_pose_ns = ros_util.stamp_ns(self._pose_out.header.stamp)
         response.success = True
-        response.message = json.dumps({'stopped': was, 'learned': learned,
-                                       'felt_s': round(felt, 3),
-                                       'last_pose_at': last_pose_ns * 1e-9,
-                                       'force_age_ms': age_summary_ms(self.force_ages)})
+        response.message = json.dumps({
+            'stopped': was, 'learned': learned, 'felt_s': round(felt, 3),
+            'last_pose_at': last_pose_ns * 1e-9,
+            'force_age_ms': ros_util.age_summary_ms(self.force_ages)})
         return response
 
     def _on_forget(self, request, response):
@@ -381,16 +381,6 @@ class OmniDeviceNode(Node):
             vel = (pos - self.relay_last[1]) / dt if dt < 0.5 else vel
         self.relay_last = (t_ns, pos)
         self._publish(pos, vel)
-
-
-def age_summary_ms(ages: deque[float]) -> dict:
-    """Count and p50 / p99 / max (ms, 0.01 ms) of ages in seconds (zeros when there is none)."""
-    values = np.fromiter(ages, float, len(ages)) * 1e3
-    if not len(values):
-        return {'ticks': 0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0}
-    p50, p99 = np.percentile(values, [50, 99])
-    return {'ticks': len(values), 'p50': round(float(p50), 2), 'p99': round(float(p99), 2),
-            'max': round(float(values.max()), 2)}
 
 
 def main(args=None) -> int:

@@ -4,7 +4,7 @@ Parameter declaration with descriptors and ranges, stamp ageing for the stale-co
 rule, the QoS profiles of the topic contract and a uniform ``main`` for node executables.
 """
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from contextlib import suppress
 import math
 from operator import attrgetter
@@ -15,6 +15,7 @@ import threading
 import time
 import traceback
 
+import numpy as np
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -284,6 +285,20 @@ def ns_is_stale(node: Node, t_ns: int, limit_s: float = STALE_AFTER_S) -> bool:
 def age_is_stale(age_s: float, limit_s: float = STALE_AFTER_S) -> bool:
     """Whether a stamp this many seconds old is stale (older than ``limit_s``, or as far ahead)."""
     return not -limit_s <= age_s <= limit_s
+
+
+def age_summary_ms(ages_s: Iterable[float]) -> dict:
+    """Count and p50 / p99 / max (ms, to 0.01 ms) of ages in seconds (zeros when there are none).
+
+    The form of the loop's delays in service replies: omni_device's ``force_age_ms``,
+    guidance's ``pose_age_ms``.
+    """
+    values = np.fromiter(ages_s, float) * 1e3
+    if not values.size:
+        return {'ticks': 0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0}
+    p50, p99 = np.percentile(values, [50, 99])
+    return {'ticks': int(values.size), 'p50': round(float(p50), 2),
+            'p99': round(float(p99), 2), 'max': round(float(values.max()), 2)}
 
 
 def all_finite(values: Sequence[float]) -> bool:

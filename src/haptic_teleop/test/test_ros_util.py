@@ -86,3 +86,10 @@ def test_a_polled_stream_takes_what_arrived_in_order(node) -> None:
         assert f'_{node.get_name()}_polled_test' in node.get_node_names()
     finally:
         stream.destroy()
+
+
+def test_age_summary_in_milliseconds() -> None:
+    ages = [0.001 * k for k in range(1, 101)]  # 1-100 ms
+    assert ros_util.age_summary_ms(ages) == {'ticks': 100, 'p50': 50.5, 'p99': 99.01,
+                                             'max': 100.0}
+    assert ros_util.age_summary_ms([]) == {'ticks': 0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0}

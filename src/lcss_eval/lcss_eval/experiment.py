@@ -643,6 +643,7 @@ class Experiment:
             self.reset_arm(start)
             # Settle the client now: only the request may stand between onset and skill.
             self.graph.client(Trigger, '/skill_learner/start')
+            self.graph.trigger('/guidance/take_pose_age')  # from here on: this trial's
         bag = self.record(f'{letter}_{role}')
         seq, _ = self.topics.state('/omni/state')
         mark = self.cpu_mark()
@@ -669,6 +670,7 @@ class Experiment:
             run = self.run_skill(limit + GUIDED_LEAD_IN_S + GUIDED_LEAD_OUT_S)
         # The trial ends with its guidance: a learning hand learns from the letter until now.
         ended = self.graph.trigger('/omni_device/stop')
+        pose_age = None if learner is None else self.graph.trigger('/guidance/take_pose_age')
         load = self.load_since(mark)
         self.graph.trigger('/bag_recorder/stop')
         if fresh:
@@ -697,11 +699,13 @@ class Experiment:
             # the hand's writing onset (aim: the request's latency, a few ms; the skill's
             # pen-lowering follows about 0.1 s later); None if it never moved.
             off = np.linalg.norm(target.xyz - target.xyz[0], axis=1) > HELD_TOL_M
-            # How old the force the device applied was (p50 / p99 / max, ms): the guidance-to-
-            # device half of the haptic loop's delay (the other half: guidance's pose_age).
+            # The haptic loop's delay (ticks, p50 / p99 / max, ms): how old the force the
+            # device applied was, and how old the newest device pose was when guidance
+            # computed each force.
             timing = {'skill_start_after_onset_s':
                       round(float(target.t[np.argmax(off)]) - onset, 3) if off.any() else None,
-                      'force_age_ms': ended['force_age_ms']}
+                      'force_age_ms': ended['force_age_ms'],
+                      'pose_age_ms': pose_age['pose_age_ms']}
         # the device's poses are recorded until the last one it sent before its stop
         poses = checked_window(poses, window, DEVICE_MAX_GAP_S,
                                sent_until=min(window[1], float(ended['last_pose_at'])))
