@@ -121,6 +121,7 @@
             <topic>/omni/twist</topic>
           </topics>
           <services reply="ALLOW">
+            <service>~/take_pose_age</service>
             <service>~/describe_parameters</service>
             <service>~/get_parameter_types</service>
             <service>~/get_parameters</service>
@@ -297,6 +298,7 @@
             <service>/omni_device/start</service>
             <service>/omni_device/stop</service>
             <service>/omni_device/forget</service>
+            <service>/guidance/take_pose_age</service>
             <service>/bag_recorder/start</service>
             <service>/bag_recorder/stop</service>
             <service>/bag_player/play</service>
