@@ -150,7 +150,6 @@ class GuidanceNode(Node):
         #: Age (s) of the newest /omni/pose at each published force (the last 60 000 forces:
         #: 2 min at the novice study's 500 Hz): the device-to-guidance half of the loop's delay.
         self.pose_ages = StreamAges(self.renderer.config.stale_timeout)
-        self._pose_ages_taken = 0
         self.create_service(Trigger, '~/take_pose_age', self._on_take_pose_age)
         self.create_timer(1.0, self._publish_stats)
         if values['marker_rate'] > 0.0:
@@ -271,9 +270,7 @@ class GuidanceNode(Node):
         return summary
 
     def _on_take_pose_age(self, request: Trigger.Request, response: Trigger.Response):
-        count = self.pose_ages.stats.count
-        ages = self.pose_ages.stats.since(self._pose_ages_taken, count)
-        self._pose_ages_taken = count
+        ages = self.pose_ages.stats.take('take_pose_age')
         response.success = True
         response.message = json.dumps({'pose_age_ms': ros_util.age_summary_ms(ages)})
         return response

@@ -56,7 +56,8 @@ class TickStats:
         self._count = 0
         self.skipped = 0
         self.max_abs = 0.0
-        self._window_start = 0
+        #: Count at each reader's previous :meth:`take`.
+        self._taken: dict[str, int] = {}
 
     def add(self, deviation: float) -> None:
         """Record one tick's deviation from its deadline."""
@@ -86,11 +87,16 @@ class TickStats:
         fresh = max(0, min(end - start, len(self._dev)))
         return self._dev[np.arange(end - fresh, end) % len(self._dev)]
 
+    def take(self, reader: str) -> np.ndarray:
+        """Deviations recorded since ``reader``'s previous call (all held, at its first)."""
+        count = self._count
+        values = self.since(self._taken.get(reader, 0), count)
+        self._taken[reader] = count
+        return values
+
     def take_window(self, within: float = 0.0005) -> dict[str, float]:
         """Like :meth:`summary` for the ticks since the previous call (``ticks`` = their count)."""
-        count = self._count
-        values = self.since(self._window_start, count)
-        self._window_start = count
+        values = self.take('window')
         return _describe(values, within, values.size, None)
 
 
